@@ -1,0 +1,1 @@
+"""Command-line modules: each defines ``register(app: typer.Typer)``."""
