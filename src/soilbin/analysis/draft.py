@@ -1,0 +1,186 @@
+"""Draft force: sign convention, steady-state detection and the mean ± SD in the collection zone.
+
+Sign convention: ``force`` is the force the soil exerts on the tool, N, in the bin axes. The tool
+travels along +x (``travel_direction=+1``) or −x (−1); the draft is the component of that force
+against the travel direction, ``draft = −travel_direction · F_x``, positive when the soil resists.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from soilbin.analysis.frames import check_array
+from soilbin.errors import InputError
+
+
+@dataclass(frozen=True)
+class DraftResult:
+    """Steady-state draft.
+
+    Attributes
+    ----------
+    draft_force : float, N — mean draft over the collection zone.
+    draft_force_sd : float, N — sample standard deviation (ddof = 1) over the same samples.
+    x_start, x_end : float, m — the collection zone (tool x positions) actually used.
+    sample_count : int — samples inside the zone.
+    detected : bool — True when ``x_start`` came from the steady-state detector.
+    """
+
+    draft_force: float
+    draft_force_sd: float
+    x_start: float
+    x_end: float
+    sample_count: int
+    detected: bool
+
+
+def compute_draft_series(force, travel_direction: int = 1) -> np.ndarray:
+    """Draft at every sample from the soil's force on the tool.
+
+    Parameters
+    ----------
+    force : (T, 3) array, N — force of the soil on the tool.
+    travel_direction : {+1, −1} — the sign of the tool's x velocity.
+
+    Returns
+    -------
+    (T,) array, N — positive where the soil resists the motion.
+
+    Examples
+    --------
+    >>> compute_draft_series([[-800.0, 5.0, 120.0]])
+    array([800.])
+    """
+    f = check_array("force", force, (-1, 3))
+    if travel_direction not in (1, -1):
+        raise InputError("travel_direction", travel_direction, "+1 or -1")
+    return -travel_direction * f[:, 0]
+
+
+def find_steady_state_start(
+    tool_x, draft, window: float, band: float = 0.1, x_end: float | None = None
+) -> float:
+    """Tool position from which the draft is steady.
+
+    Rule: the record (up to ``x_end``) is cut into consecutive windows of ``window`` metres of
+    tool travel and each window's mean draft is taken. The steady state starts at the first
+    window ``k`` such that every window mean from ``k`` to the end lies within
+    ``± band × |M_k|`` of ``M_k``, the mean of all samples from window ``k`` on. At least two
+    windows must remain, so a start is never declared in the last window.
+
+    Parameters
+    ----------
+    tool_x : (T,) array, m — tool position, increasing or decreasing monotonically.
+    draft : (T,) array, N.
+    window : float, m — window length (e.g. 0.1 m, several particle diameters and force cycles).
+    band : float — relative tolerance of the window means (0.1 = ±10 %).
+    x_end : float, optional, m — ignore samples beyond this tool position.
+
+    Returns
+    -------
+    float, m — the x position where the first steady window begins.
+
+    Raises
+    ------
+    InputError
+        When no window satisfies the rule (widen ``band`` or ``window``, or set the zone).
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 1.0, 1001)
+    >>> draft = np.where(x < 0.3, 2000 * x, 600.0)
+    >>> round(find_steady_state_start(x, draft, window=0.1), 3)
+    0.3
+    """
+    x, d = _check_series(tool_x, draft)
+    if not window > 0:
+        raise InputError("window", window, "a positive length in m")
+    if not band > 0:
+        raise InputError("band", band, "a positive relative tolerance")
+    travel = np.abs(x - x[0])
+    if x_end is not None:
+        keep = travel <= abs(x_end - x[0]) + 1e-12
+        travel, d, x = travel[keep], d[keep], x[keep]
+    index = np.floor(travel / window + 1e-9).astype(int)
+    count = np.bincount(index)
+    valid = np.flatnonzero(count > 0)
+    sums = np.bincount(index, weights=d)[valid]
+    counts = count[valid]
+    means = sums / counts
+    tail_sums = np.cumsum(sums[::-1])[::-1]
+    tail_counts = np.cumsum(counts[::-1])[::-1]
+    for k in range(len(valid) - 1):
+        reference = tail_sums[k] / tail_counts[k]
+        if np.all(np.abs(means[k:] - reference) <= band * abs(reference)):
+            return float(x[np.argmax(index == valid[k])])
+    raise InputError("band", band, "wide enough for the windowed draft to settle (none found)")
+
+
+def summarize_draft(
+    tool_x,
+    force,
+    *,
+    zone: tuple[float, float] | None = None,
+    window: float = 0.1,
+    band: float = 0.1,
+    x_end: float | None = None,
+    travel_direction: int = 1,
+) -> DraftResult:
+    """Mean and SD of the draft over the steady-state collection zone.
+
+    Parameters
+    ----------
+    tool_x : (T,) array, m — tool position per sample.
+    force : (T, 3) array, N — soil force on the tool (see the module's sign convention).
+    zone : (x_start, x_end), optional, m — explicit collection zone; overrides the detector.
+    window, band : see :func:`find_steady_state_start` (used only when ``zone`` is None).
+    x_end : float, optional, m — end of the automatic zone (default: end of the record).
+    travel_direction : {+1, −1}.
+
+    Returns
+    -------
+    DraftResult
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 1.0, 101)
+    >>> force = np.zeros((101, 3)); force[:, 0] = -np.where(x < 0.5, 0.0, 800.0)
+    >>> summarize_draft(x, force, zone=(0.5, 1.0)).draft_force
+    800.0
+    """
+    draft = compute_draft_series(force, travel_direction)
+    x, draft = _check_series(tool_x, draft)
+    detected = zone is None
+    if detected:
+        start = find_steady_state_start(x, draft, window, band, x_end)
+        end = float(x[-1]) if x_end is None else float(x_end)
+    else:
+        if len(zone) != 2:
+            raise InputError("zone", zone, "a pair (x_start, x_end) in m")
+        start, end = float(zone[0]), float(zone[1])
+    lo, hi = min(start, end), max(start, end)
+    inside = (x >= lo - 1e-12) & (x <= hi + 1e-12)
+    if inside.sum() < 2:
+        raise InputError("zone", (start, end), "a range holding at least two force samples")
+    sample = draft[inside]
+    return DraftResult(
+        draft_force=float(np.mean(sample)),
+        draft_force_sd=float(np.std(sample, ddof=1)),
+        x_start=start,
+        x_end=end,
+        sample_count=int(inside.sum()),
+        detected=detected,
+    )
+
+
+def _check_series(tool_x, draft) -> tuple[np.ndarray, np.ndarray]:
+    x = check_array("tool_x", tool_x, (-1,))
+    d = check_array("draft", draft, (len(x),))
+    if len(x) < 2:
+        raise InputError("tool_x", f"{len(x)} samples", "at least two samples")
+    step = np.diff(x)
+    if not (np.all(step >= 0) or np.all(step <= 0)):
+        raise InputError("tool_x", "non-monotonic positions", "monotonic tool positions in m")
+    return x, d
