@@ -21,7 +21,8 @@ def check_array(field: str, value, shape: tuple) -> np.ndarray:
     (2,)
     """
     array = np.asarray(value, dtype=float)
-    ok = array.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, array.shape))
+    ok = array.ndim == len(shape)
+    ok = ok and all(s in (-1, n) for s, n in zip(shape, array.shape, strict=False))
     if not ok:
         wanted = "×".join("N" if s == -1 else str(s) for s in shape)
         raise InputError(field, f"array of shape {array.shape}", f"an array of shape ({wanted})")

@@ -318,9 +318,7 @@ def select_threshold(
         raise InputError("heat_map", "uniform counts", "a heat map with a furrow to detect")
     deviations = [
         measure_profile_deviation(
-            find_furrow_boundary(
-                heat_map, t, scale=scale, background=background, tool_y=tool_y
-            ),
+            find_furrow_boundary(heat_map, t, scale=scale, background=background, tool_y=tool_y),
             profile_y,
             profile_depth,
         )
