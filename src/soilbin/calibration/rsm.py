@@ -381,7 +381,7 @@ def fit_response_surface(
         adj_r2=float(results.rsquared_adj),
         pred_r2=1.0 - press / ss_total,
         adeq_precision=float(adeq),
-        cv_percent=100.0 * math.sqrt(mse) / float(y.mean()),
+        cv_percent=100.0 * math.sqrt(mse) / float(y.mean()) if y.mean() != 0 else np.nan,
         std_dev=math.sqrt(mse),
         mean=float(y.mean()),
         press=press,
@@ -416,7 +416,7 @@ def optimize_to_target(surface: ResponseSurface, target: float) -> dict:
     --------
     >>> from soilbin.calibration.doe import face_centred_ccd
     >>> design = face_centred_ccd({"a": (0.0, 2.0), "b": (0.0, 2.0)}, center_points=3)
-    >>> design["y"] = design["a"] + design["b"] + [0] * 8 + [-0.1, 0.0, 0.1]
+    >>> design["y"] = design["a"] + design["b"] + ([0] * 8 + [-0.1, 0.0, 0.1])
     >>> best = optimize_to_target(fit_response_surface(design, "y", ["a", "b"]), 3.0)
     >>> round(best["factors"]["a"], 4), round(best["factors"]["b"], 4)
     (1.5, 1.5)

@@ -46,7 +46,7 @@ def plot_response_contours(
     >>> from soilbin.calibration.doe import face_centred_ccd
     >>> from soilbin.calibration.rsm import fit_response_surface
     >>> design = face_centred_ccd({"a": (0.0, 1.0), "b": (0.0, 1.0)}, center_points=3)
-    >>> design["y"] = design["a"] * design["b"] + [0] * 8 + [-0.01, 0.0, 0.01]
+    >>> design["y"] = design["a"] * design["b"] + ([0] * 8 + [-0.01, 0.0, 0.01])
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "contours.png"
     >>> plot_response_contours(fit_response_surface(design, "y", ["a", "b"]), out).exists()
     True
@@ -55,6 +55,7 @@ def plot_response_contours(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     factors = list(surface.factors)
     hold = dict(hold or {})
@@ -88,6 +89,7 @@ def plot_response_contours(
         fig.colorbar(filled, ax=ax, label=surface.response)
         others = [f"{factors[m]} = {base[m]:.4g}" for m in range(len(factors)) if m not in (i, j)]
         ax.set_title(", ".join(others) or surface.response, fontsize=8)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.set_xlabel(factors[i])
         ax.set_ylabel(factors[j])
     for ax in list(axes.flat)[len(pairs) :]:
