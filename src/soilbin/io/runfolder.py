@@ -1,0 +1,340 @@
+"""Run folders that appear only when complete, and the small files a run writes into them.
+
+A run writes into a hidden temporary folder beside its final folder and renames it when it is
+complete, so a folder with the final name is always a finished run::
+
+    with run_folder(Path("runs/shank_a")) as tmp:   # tmp = runs/.shank_a.partial-XXXX
+        ...                                        # write scenario.toml, snapshots.h5, vtk/ ...
+    # now runs/shank_a exists and is_complete(runs/shank_a) is True
+
+On an error the temporary folder is removed, or, with ``keep_partial_on_error=True``, kept as
+``runs/.shank_a.partial`` so that the next ``run_folder(..., keep_partial_on_error=True)`` resumes
+in it (from the checkpoint the run left there).
+"""
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import uuid
+from collections.abc import Mapping, Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from soilbin.errors import InputError
+from soilbin.io._atomic import atomic_path, fsync_directory
+
+COMPLETE_MARKER = ".complete"
+METRICS_FILE = "metrics.json"
+
+
+def partial_dir(final_dir: str | os.PathLike) -> Path:
+    """The folder an interrupted run is kept in: ``<parent>/.<name>.partial``.
+
+    Examples
+    --------
+    >>> partial_dir("runs/shank_a").as_posix()
+    'runs/.shank_a.partial'
+    """
+    final = Path(final_dir)
+    return final.parent / f".{final.name}.partial"
+
+
+def is_complete(run_dir: str | os.PathLike) -> bool:
+    """True when `run_dir` is a run folder that :class:`RunFolder` finished.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> final = pathlib.Path(tempfile.mkdtemp()) / "run"
+    >>> with run_folder(final) as tmp:
+    ...     is_complete(tmp)
+    False
+    >>> is_complete(final)
+    True
+    """
+    folder = Path(run_dir)
+    return folder.is_dir() and (folder / COMPLETE_MARKER).is_file()
+
+
+class RunFolder:
+    """Context manager: yield a temporary folder, rename it to `final_dir` on success.
+
+    Parameters
+    ----------
+    final_dir : str or path-like
+        The run's folder; its parent is created if missing.
+    overwrite : bool, optional
+        Replace an existing `final_dir` when the run completes (default False: an existing
+        `final_dir` is refused before the run starts).
+    keep_partial_on_error : bool, optional
+        On an error keep the temporary folder as :func:`partial_dir` instead of removing it, and
+        on entry resume in such a kept folder if there is one (default False).
+
+    Attributes
+    ----------
+    final_dir : pathlib.Path
+        The final folder.
+    path : pathlib.Path or None
+        The temporary folder while the block runs.
+    resumed : bool
+        True when the block runs in a folder kept by an earlier interrupted run.
+
+    Raises
+    ------
+    soilbin.errors.InputError
+        When `final_dir` exists and `overwrite` is False.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> final = pathlib.Path(tempfile.mkdtemp()) / "run"
+    >>> folder = RunFolder(final, keep_partial_on_error=True)
+    >>> try:
+    ...     with folder as tmp:
+    ...         _ = (tmp / "checkpoint.h5").write_bytes(b"state")
+    ...         raise RuntimeError("power cut")
+    ... except RuntimeError:
+    ...     pass
+    >>> with RunFolder(final, keep_partial_on_error=True) as tmp:
+    ...     (tmp / "checkpoint.h5").read_bytes()
+    b'state'
+    >>> sorted(p.name for p in final.iterdir())
+    ['.complete', 'checkpoint.h5']
+    """
+
+    def __init__(
+        self,
+        final_dir: str | os.PathLike,
+        *,
+        overwrite: bool = False,
+        keep_partial_on_error: bool = False,
+    ):
+        self.final_dir = Path(final_dir)
+        self.overwrite = overwrite
+        self.keep_partial_on_error = keep_partial_on_error
+        self.path: Path | None = None
+        self.resumed = False
+
+    def _refuse_existing(self, kept_in: Path | None = None) -> None:
+        allowed = "a folder that does not exist yet (or overwrite=True)"
+        if kept_in is not None:
+            allowed += f"; the finished run is kept in {kept_in}"
+        raise InputError("run folder", str(self.final_dir), allowed)
+
+    def __enter__(self) -> Path:
+        final = self.final_dir
+        if final.exists() and not self.overwrite:
+            self._refuse_existing()
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+        kept = partial_dir(final)
+        self.resumed = False
+        if self.keep_partial_on_error and kept.is_dir():
+            tmp.rmdir()
+            try:
+                os.rename(kept, tmp)
+                self.resumed = True
+            except FileNotFoundError:  # another process claimed it first
+                tmp.mkdir()
+        self.path = tmp
+        return tmp
+
+    def __exit__(self, exc_type: type[BaseException] | None, *exc_info: object) -> None:
+        tmp, final = self.path, self.final_dir
+        assert tmp is not None
+        self.path = None
+        if exc_type is not None:
+            kept = partial_dir(final)
+            if self.keep_partial_on_error and not kept.exists():
+                os.rename(tmp, kept)
+            elif not self.keep_partial_on_error:
+                shutil.rmtree(tmp, ignore_errors=True)
+            return
+        (tmp / COMPLETE_MARKER).write_text(datetime.now(UTC).isoformat() + "\n")
+        replaced = None
+        if final.exists():
+            if not self.overwrite:
+                self._refuse_existing(kept_in=tmp)
+            replaced = final.parent / f".{final.name}.replaced-{uuid.uuid4().hex[:8]}"
+            os.rename(final, replaced)
+        os.rename(tmp, final)
+        fsync_directory(final.parent)
+        if replaced is not None:
+            shutil.rmtree(replaced, ignore_errors=True)
+
+
+def run_folder(
+    final_dir: str | os.PathLike, *, overwrite: bool = False, keep_partial_on_error: bool = False
+) -> RunFolder:
+    """A :class:`RunFolder` for `final_dir`: ``with run_folder(final_dir) as tmp: ...``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> final = pathlib.Path(tempfile.mkdtemp()) / "run"
+    >>> with run_folder(final) as tmp:
+    ...     _ = (tmp / "forces.csv").write_text("time,draft_force\\n")
+    >>> (final / "forces.csv").exists()
+    True
+    """
+    return RunFolder(final_dir, overwrite=overwrite, keep_partial_on_error=keep_partial_on_error)
+
+
+def _json_value(name: str, value: Any) -> Any:
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Sequence):
+        return [_json_value(name, item) for item in value]
+    raise InputError(f"metrics[{name!r}]", value, "a number, string, bool, None or list of them")
+
+
+def write_metrics(
+    run_dir: str | os.PathLike, metrics: Mapping[str, Any], units: Mapping[str, str]
+) -> Path:
+    """Write ``metrics.json`` into a run folder: ``{"metrics": {...}, "units": {...}}``.
+
+    Parameters
+    ----------
+    run_dir : str or path-like
+        The run folder (the temporary one while the run is going).
+    metrics : mapping of str to value
+        Scalar results in SI units (numbers, strings, bools, None, or lists of them; NumPy
+        scalars and arrays are converted). Non-finite numbers are written as ``null``.
+    units : mapping of str to str
+        The unit of every metric ("1" for dimensionless), and of nothing else.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written (atomically).
+
+    Raises
+    ------
+    soilbin.errors.InputError
+        For a metric without a unit, a unit without a metric, or a value JSON cannot hold.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> _ = write_metrics(folder, {"draft_force": 1234.5}, {"draft_force": "N"})
+    >>> read_metrics(folder)
+    ({'draft_force': 1234.5}, {'draft_force': 'N'})
+    """
+    missing = [name for name in metrics if name not in units]
+    if missing:
+        raise InputError("units", missing, "a unit for every metric")
+    extra = [name for name in units if name not in metrics]
+    if extra:
+        raise InputError("units", extra, "units of given metrics only")
+    document = {
+        "metrics": {str(name): _json_value(name, value) for name, value in metrics.items()},
+        "units": {str(name): str(unit) for name, unit in units.items()},
+    }
+    path = Path(run_dir) / METRICS_FILE
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def read_metrics(run_dir: str | os.PathLike) -> tuple[dict[str, Any], dict[str, str]]:
+    """Read ``metrics.json`` from a run folder; returns ``(metrics, units)``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> _ = write_metrics(folder, {"ridge_height": 0.031}, {"ridge_height": "m"})
+    >>> read_metrics(folder)[1]
+    {'ridge_height': 'm'}
+    """
+    path = Path(run_dir) / METRICS_FILE
+    if not path.is_file():
+        raise InputError("metrics file", str(path), "an existing metrics.json")
+    document = json.loads(path.read_text())
+    return document["metrics"], document["units"]
+
+
+def write_time_series_csv(path: str | os.PathLike, columns: Mapping[str, np.ndarray]) -> Path:
+    """Write equal-length columns (e.g. ``forces.csv``: time and forces) as CSV, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file.
+    columns : mapping of str to array_like
+        Column name to 1-D values, all the same length, SI units (name the quantity, e.g.
+        ``time``, ``draft_force``; the values round-trip exactly).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    soilbin.errors.InputError
+        For no columns, a column that is not 1-D, or columns of different lengths.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "forces.csv"
+    >>> _ = write_time_series_csv(path, {"time": [0.0, 0.001], "draft_force": [0.0, 12.5]})
+    >>> print(path.read_text(), end="")
+    time,draft_force
+    0.0,0.0
+    0.001,12.5
+    """
+    if not columns:
+        raise InputError("columns", dict(columns), "at least one column")
+    arrays = {str(name): np.asarray(values) for name, values in columns.items()}
+    length = None
+    for name, array in arrays.items():
+        if array.ndim != 1:
+            raise InputError(f"columns[{name!r}].shape", array.shape, "a 1-D column")
+        length = len(array) if length is None else length
+        if len(array) != length:
+            raise InputError(f"columns[{name!r}] length", len(array), f"{length}, like the first")
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        pd.DataFrame(arrays).to_csv(tmp, index=False, na_rep="nan")
+    return target
+
+
+def read_time_series_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_time_series_csv` back into columns.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "forces.csv"
+    >>> _ = write_time_series_csv(path, {"time": [0.0, 0.1], "contact_count": [3, 4]})
+    >>> read_time_series_csv(path)["contact_count"].tolist()
+    [3, 4]
+    """
+    source = Path(path)
+    if not source.is_file():
+        raise InputError("time series path", str(source), "an existing CSV file")
+    # Read text and let NumPy parse it: exact for every float whatever the pandas version.
+    frame = pd.read_csv(source, dtype=str, keep_default_na=False)
+    columns = {}
+    for name in frame.columns:
+        text = frame[name].to_numpy(dtype=str)
+        try:
+            columns[str(name)] = text.astype(np.int64)
+        except ValueError:
+            columns[str(name)] = text.astype(np.float64)
+    return columns
