@@ -1,0 +1,131 @@
+"""Plain matplotlib figures of one pass's results; each writes a PNG to ``path``.
+
+Uses ``matplotlib.figure.Figure`` directly (no pyplot state), so it is safe in workers.
+Axes are labelled in mm and N, the units the field reads.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from soilbin.analysis.draft import DraftResult
+from soilbin.analysis.lattice import FurrowBoundary, HeatMap
+from soilbin.analysis.surface import SurfaceMetrics
+
+
+def plot_draft_force(tool_x, draft_series, result: DraftResult, path) -> Path:
+    """Draft against tool displacement with the collection zone and its mean shaded.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> x = np.linspace(0, 1, 50); r = DraftResult(1.0, 0.0, 0.5, 1.0, 25, True)
+    >>> p = plot_draft_force(x, np.ones(50), r, os.path.join(tempfile.mkdtemp(), "d.png"))
+    >>> p.exists()
+    True
+    """
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
+    x = np.asarray(tool_x) * 1e3
+    ax.plot(x, draft_series, lw=0.8, label="draft")
+    ax.axvspan(result.x_start * 1e3, result.x_end * 1e3, alpha=0.15, label="collection zone")
+    ax.hlines(
+        result.draft_force,
+        result.x_start * 1e3,
+        result.x_end * 1e3,
+        colors="k",
+        label=f"mean {result.draft_force:.0f} ± {result.draft_force_sd:.0f} N",
+    )
+    ax.set(xlabel="tool displacement (mm)", ylabel="draft force (N)")
+    ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_heat_map(heat_map: HeatMap, boundary: FurrowBoundary | None, path) -> Path:
+    """Particle-count heat map with a colour bar and the extracted boundary drawn on it."""
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
+    extent = [
+        heat_map.y_edges[0] * 1e3,
+        heat_map.y_edges[-1] * 1e3,
+        heat_map.z_edges[0] * 1e3,
+        heat_map.z_edges[-1] * 1e3,
+    ]
+    image = ax.imshow(
+        heat_map.counts, origin="lower", extent=extent, aspect="equal", cmap="viridis"
+    )
+    fig.colorbar(image, ax=ax, label="particles per cell")
+    if boundary is not None:
+        top = heat_map.z_edges[-1]
+        ax.plot(
+            boundary.y * 1e3,
+            (top - boundary.depth) * 1e3,
+            "r-",
+            lw=1.5,
+            label=f"boundary, area {boundary.area * 1e6:.0f} mm²",
+        )
+        ax.legend(loc="lower right", fontsize=8)
+    ax.set(xlabel="lateral position y (mm)", ylabel="z (mm)")
+    return _save(fig, path)
+
+
+def plot_surface_profile(y, z, metrics: SurfaceMetrics, path, *, level: float = 0.0) -> Path:
+    """Surface profile with the original level, furrow width and lateral soil throw marked."""
+    fig = Figure(figsize=(6, 3))
+    ax = fig.subplots()
+    ax.plot(np.asarray(y) * 1e3, (np.asarray(z) - level) * 1e3, "k-", lw=1, label="surface")
+    ax.axhline(0.0, color="grey", ls="--", lw=0.8, label="original surface")
+    if metrics.throw_range is not None:
+        ax.axvspan(
+            *(np.asarray(metrics.throw_range) * 1e3),
+            alpha=0.12,
+            color="tab:orange",
+            label=f"lateral soil throw {metrics.lateral_soil_throw * 1e3:.0f} mm",
+        )
+    if metrics.furrow_range is not None:
+        ax.axvspan(
+            *(np.asarray(metrics.furrow_range) * 1e3),
+            alpha=0.2,
+            color="tab:blue",
+            label=f"furrow width {metrics.furrow_width * 1e3:.0f} mm",
+        )
+    ax.set(
+        xlabel="lateral position y (mm)",
+        ylabel="height above original surface (mm)",
+        title=f"ridge height {metrics.ridge_height * 1e3:.0f} mm",
+    )
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_layer_distribution(fractions, layer_edges, path, *, labels=None) -> Path:
+    """Bar chart of the share of disturbed particles per depth layer (top layer first).
+
+    ``fractions`` is one sequence, or a dict ``{tool name: fractions}`` for side-by-side bars.
+    """
+    series = fractions if isinstance(fractions, dict) else {"": fractions}
+    edges = np.asarray(layer_edges) * 1e3
+    names = labels or [f"{a:.0f}–{b:.0f} mm" for a, b in itertools.pairwise(edges)]
+    fig = Figure(figsize=(5, 3.2))
+    ax = fig.subplots()
+    width = 0.8 / len(series)
+    for k, (name, values) in enumerate(series.items()):
+        position = np.arange(len(names)) + (k - (len(series) - 1) / 2) * width
+        ax.bar(position, 100 * np.asarray(values), width, label=name or None)
+    ax.set_xticks(np.arange(len(names)), names)
+    ax.set(xlabel="depth layer", ylabel="share of disturbed particles (%)")
+    if len(series) > 1:
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def _save(fig: Figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return path
