@@ -154,6 +154,10 @@ def test_pvd_keeps_times_exactly(tmp_path):
             lambda w: w.write_particles(0.0, np.zeros((1, 3)), [1.0], extra={"s": ["a"]}),
             "s.dtype",
         ),
+        (
+            lambda w: w.write_particles(0.0, np.zeros((1, 3)), [1.0], extra={"radius": [2.0]}),
+            "extra names",
+        ),
         (lambda w: w.write_particles(float("inf"), np.zeros((1, 3)), [1.0]), "particles time"),
         (lambda w: w.write_mesh("a b", 0.0, np.zeros((3, 3)), [[0, 1, 2]]), "mesh name"),
         (lambda w: w.write_mesh("particles", 0.0, np.zeros((3, 3)), [[0, 1, 2]]), "mesh name"),

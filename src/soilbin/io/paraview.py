@@ -203,6 +203,11 @@ class ParaViewWriter:
         points = _native("positions", points, points.shape[0])
         count = points.shape[0]
         named = {"radius": radii, "velocity": velocities, "id": ids, "material": materials}
+        clashes = sorted(set(extra or {}) & set(named))
+        if clashes:
+            raise InputError(
+                "extra names", clashes, "names other than radius, velocity, id, material"
+            )
         named.update(extra or {})
         data = {
             name: _native(name, value, count) for name, value in named.items() if value is not None
