@@ -162,6 +162,7 @@ def test_cli_draft_json(tmp_path, capsys):
     payload = json.loads(capsys.readouterr().out)
     assert payload["summary"]["mean"] == pytest.approx(200.0)
     assert payload["window_rule"] == "explicit"
+    assert payload["summary"]["sd"] is None  # one pass: no spread over passes, NaN -> null
     assert pd.read_csv(series)["draft_force"].tolist() == pytest.approx([200.0] * 3)
 
 

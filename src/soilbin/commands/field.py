@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import typer
@@ -18,6 +19,21 @@ field_app = typer.Typer(
 )
 
 _MM = {"m": ("mm", 1e3), "m2": ("mm2", 1e6)}
+
+
+def _json(payload: dict) -> str:
+    """JSON text with NaN written as null (NaN is not valid JSON)."""
+
+    def clean(value):
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, list | tuple):
+            return [clean(v) for v in value]
+        if isinstance(value, float) and math.isnan(value):
+            return None
+        return value
+
+    return json.dumps(clean(payload), indent=2, default=str)
 
 
 def _pm(summary: dict, scale: float = 1.0, digits: int = 1) -> str:
@@ -69,7 +85,7 @@ def draft(
             "passes": result.passes.to_dict(orient="records"),
             "summary": summary,
         }
-        typer.echo(json.dumps(payload, indent=2, default=str))
+        typer.echo(_json(payload))
         return
     typer.echo(f"file: {file}")
     typer.echo(f"mounting angles (deg): {', '.join(f'{a:g}' for a in result.angles_deg)}")
@@ -113,7 +129,7 @@ def profile(
             "summary": result.summary.to_dict(orient="records"),
             "operating_speed": speed,
         }
-        typer.echo(json.dumps(payload, indent=2, default=str))
+        typer.echo(_json(payload))
         return
     typer.echo(f"file: {file}")
     shown = result.locations.copy()
