@@ -184,3 +184,10 @@ def test_cli_draft_bad_input_exits_2(tmp_path, capsys, args):
         main(["field", "draft", str(path), *args])
     assert exit_info.value.code == 2
     assert "is not allowed" in capsys.readouterr().err
+
+
+def test_cli_draft_missing_file_exits_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["field", "draft", str(tmp_path / "none.csv"), "--angles", "0"])
+    assert exit_info.value.code == 2
+    assert "file" in capsys.readouterr().err

@@ -42,9 +42,19 @@ def _pm(summary: dict, scale: float = 1.0, digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {sd_text} (n = {summary['n']})"
 
 
-@field_app.command("draft")
+_DRAFT_HELP = (
+    "Net horizontal draft (sum of F_i cos θ_i), steady-state mean ± SD, CV, replicates. "
+    "Without --start/--end each pass is trimmed automatically: the window runs from the first "
+    "to the last sample whose running median lies within --tolerance-sd robust SDs of the "
+    "median of the pass's middle half."
+)
+
+
+@field_app.command("draft", help=_DRAFT_HELP)
 def draft(
-    file: Path = typer.Argument(..., help="Load-cell CSV: time (s), channels (N), [replicate]."),
+    file: Path = typer.Argument(
+        ..., help="Load-cell CSV: time (s), channels (N), optional replicate."
+    ),
     angles: str = typer.Option(
         None,
         "--angles",
@@ -62,12 +72,7 @@ def draft(
     series_out: Path = typer.Option(None, "--series-out", help="Write the draft series CSV."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
-    """Net horizontal draft (sum of F_i cos θ_i), steady-state mean ± SD, CV, replicates.
-
-    Without --start/--end each pass is trimmed automatically: the window runs from the first to
-    the last sample whose running median lies within --tolerance-sd robust SDs of the median of
-    the pass's middle half.
-    """
+    """Net horizontal draft of a load-cell file (help text: ``_DRAFT_HELP``)."""
     if (start is None) != (end is None):
         raise InputError("window", (start, end), "both --start and --end, or neither")
     window = (start, end) if start is not None else None
@@ -116,7 +121,11 @@ def profile(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON (SI units) instead of text."),
 ) -> None:
-    """Furrow area, width, depth, lateral soil throw and ridge height per location, mean ± SD."""
+    """Furrow area, width, depth, lateral soil throw and ridge height per location, mean ± SD.
+
+    Heights in the file are in m relative to the undisturbed surface (up positive); the metric
+    definitions are in soilbin.field.profiler. Text output prints mm, JSON stays in SI.
+    """
     if (distance is None) != (not time):
         raise InputError("speed", (distance, time), "both --distance and --time, or neither")
     result = analyze_profile_file(file, throw_threshold)
