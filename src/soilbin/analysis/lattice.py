@@ -203,8 +203,10 @@ def find_furrow_boundary(
     """Extract the furrow boundary and cross-sectional area at a gradient threshold.
 
     Steps: (1) edge cells = gradient magnitude ≥ ``threshold``; when ``background`` (the
-    undisturbed heat map) is given, cells that are edges there too (e.g. a thin surface layer)
-    are dropped. (2) The zone top is closed by a virtual edge row and the holes of the edge mask
+    undisturbed heat map on the same lattice) is given, the gradient is taken of the count change
+    ``after − before`` instead, so that features of the bed present before tillage (a sparse
+    surface layer, packing noise of unmoved particles) cancel; the Sobel filter is linear, so
+    for a uniform bed this is the same as the gradient of the after map. (2) The zone top is closed by a virtual edge row and the holes of the edge mask
     are filled (MATLAB ``imfill(…, 'holes')``): this yields the edge band plus everything it
     encloses. (3) Only the connected part that crosses the tool path (the column holding
     ``tool_y``) and touches the top is kept: the loosened region connected to the surface and
@@ -235,11 +237,12 @@ def find_furrow_boundary(
     """
     if not np.isfinite(threshold) or threshold <= 0:
         raise InputError("threshold", threshold, "a positive gradient magnitude")
-    edge = compute_gradient_magnitude(heat_map.counts, scale) >= threshold
+    image = np.asarray(heat_map.counts, dtype=float)
     if background is not None:
         if background.counts.shape != heat_map.counts.shape:
             raise InputError("background", background.counts.shape, "the same lattice")
-        edge &= ~(compute_gradient_magnitude(background.counts, scale) >= threshold)
+        image = image - background.counts
+    edge = compute_gradient_magnitude(image, scale) >= threshold
     y = heat_map.y_centres
     if not heat_map.y_edges[0] <= tool_y < heat_map.y_edges[-1]:
         raise InputError("tool_y", tool_y, "inside the lattice's y range")

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from soilbin.analysis.draft import compute_draft_series, find_steady_state_start, summarize_draft
+from soilbin.errors import InputError
+
+
+def _record(n=2001):
+    x = np.linspace(0.0, 2.0, n)
+    draft = np.where(x < 0.4, 2000.0 * x, 800.0) + 20.0 * np.sin(2 * np.pi * x / 0.05)
+    force = np.zeros((n, 3))
+    force[:, 0] = -draft
+    force[:, 2] = 100.0
+    return x, force
+
+
+def test_draft_sign_is_against_travel():
+    force = np.array([[-500.0, 1.0, 2.0]])
+    assert compute_draft_series(force)[0] == 500.0
+    assert compute_draft_series(-force, travel_direction=-1)[0] == 500.0
+    with pytest.raises(InputError):
+        compute_draft_series(force, travel_direction=0)
+
+
+def test_steady_state_detector_finds_end_of_ramp():
+    x, force = _record()
+    start = find_steady_state_start(x, -force[:, 0], window=0.1, band=0.05)
+    assert start == pytest.approx(0.4, abs=1e-9)
+
+
+def test_summary_auto_and_override_recover_mean_and_sd():
+    x, force = _record()
+    auto = summarize_draft(x, force, band=0.05)
+    assert auto.detected and auto.draft_force == pytest.approx(800.0, abs=1.0)
+    assert auto.draft_force_sd == pytest.approx(20.0 / np.sqrt(2), rel=0.02)
+    fixed = summarize_draft(x, force, zone=(1.0, 1.5))
+    assert not fixed.detected and fixed.x_start == 1.0
+    assert fixed.sample_count == 501
+
+
+def test_draft_bad_inputs():
+    x, force = _record(101)
+    with pytest.raises(InputError):
+        summarize_draft(x, force, zone=(3.0, 4.0))
+    with pytest.raises(InputError):
+        summarize_draft(x[::-1].copy() * np.r_[1, -np.ones(100)], force)
+    noisy = force.copy()
+    noisy[::2, 0] *= 3
+    with pytest.raises(InputError, match="band"):
+        find_steady_state_start(x, -noisy[:, 0], window=0.01, band=0.01)
