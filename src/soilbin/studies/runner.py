@@ -1,0 +1,576 @@
+"""Running a study: beds and runs as Dask tasks, results into the store, resumable.
+
+Layout of a study folder ``DIR``::
+
+    DIR/study.sqlite          the results store (see soilbin.studies.store)
+    DIR/beds/<bed id>/        one prepared bed per distinct ``bed`` table, shared by its runs
+    DIR/runs/<run id>/        one folder per run: run.json, metrics.json and what the run wrote
+    DIR/runs/<run id>.failed/ the folder of a failed run's last attempt, with error.txt
+
+A bed or run is written into a hidden ``.partial-*`` folder and renamed when complete, so a
+folder under its final name is always complete. Running the same study into the same folder
+again skips the done runs, recovers runs whose folder is complete but whose result the store
+missed (the study was killed between the two), and runs the rest again, including those left
+``running`` or ``failed`` by an earlier invocation.
+
+Where the runs execute
+----------------------
+``scheduler=None``
+    A Dask distributed ``LocalCluster`` of *workers* processes, one thread each; every worker
+    gets ``NUMBA_NUM_THREADS=1`` so that parallel kernels do not oversubscribe the cores.
+``scheduler="synchronous"``
+    Every task runs in the calling process, one after another (tests, debugging).
+``scheduler="tcp://host:8786"``
+    An existing Dask cluster. The study folder must be on a file system that every worker sees,
+    and the worker environment should set ``NUMBA_NUM_THREADS`` to the threads given to each
+    worker. On a batch system, start the cluster with dask-jobqueue, e.g. for SLURM::
+
+        from dask_jobqueue import SLURMCluster     # or PBSCluster for PBS/Torque
+        cluster = SLURMCluster(
+            cores=1, processes=1, memory="8GB", walltime="04:00:00",
+            job_script_prologue=["export NUMBA_NUM_THREADS=1"],
+        )
+        cluster.scale(jobs=32)                     # 32 batch jobs, one worker each
+        run_study(study, "DIR", scheduler=cluster.scheduler_address)
+
+    or from the command line, with the cluster kept alive in another session:
+    ``soilbin study STUDY.toml --out DIR --scheduler tcp://host:8786``.
+
+The store is written only by the calling (client) process; workers return their results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import importlib
+import json
+import os
+import queue
+import shutil
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from soilbin.errors import InputError
+from soilbin.studies.spec import Study, StudyRun
+from soilbin.studies.store import ResultsStore
+
+RunFunction = Callable[[dict, Path, Path], dict]
+"""``run_function(scenario, bed_dir, run_dir) -> metrics`` (a JSON-serialisable dict)."""
+BedFunction = Callable[[dict, Path], None]
+"""``prepare_bed_function(bed_params, bed_dir) -> None``: writes the prepared bed into bed_dir."""
+
+SYNCHRONOUS = "synchronous"
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+_STARTED_TOPIC = "soilbin-study-run-started"
+_POLL_S = 0.1
+
+
+@dataclass(frozen=True)
+class StudyOutcome:
+    """What one invocation of :func:`run_study` did.
+
+    Attributes
+    ----------
+    total : int
+        Runs in the study.
+    skipped : int
+        Runs already done before this invocation (their folders complete).
+    recovered : int
+        Runs whose folder was complete but whose result the store had missed.
+    done : int
+        Runs completed by this invocation.
+    failed : int
+        Runs that failed in this invocation.
+    """
+
+    total: int
+    skipped: int
+    recovered: int
+    done: int
+    failed: int
+
+    @property
+    def ok(self) -> bool:
+        """True when no run failed."""
+        return self.failed == 0
+
+
+def resolve_function(dotted: str, field: str) -> Callable[..., Any]:
+    """Import a function from a dotted name ``package.module:function`` (or ``...module.function``).
+
+    Raises
+    ------
+    InputError
+        If the module cannot be imported or has no such callable.
+
+    Examples
+    --------
+    >>> resolve_function("json:dumps", "runner") is json.dumps
+    True
+    """
+    module_name, sep, attribute = dotted.partition(":")
+    if not sep:
+        module_name, _, attribute = dotted.rpartition(".")
+    try:
+        function = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise InputError(
+            field, dotted, f"an importable 'package.module:function' ({exc})"
+        ) from None
+    if not callable(function):
+        raise InputError(field, dotted, "a callable")
+    return function
+
+
+def is_complete(folder: Path, marker: str) -> bool:
+    """True when *folder* exists under its final name and holds a readable JSON *marker* file."""
+    try:
+        json.loads((folder / marker).read_text())
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def run_study(
+    study: Study,
+    out_dir: str | Path,
+    run_function: RunFunction | str | None = None,
+    prepare_bed_function: BedFunction | str | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> StudyOutcome:
+    """Run every run of *study* that is not done yet, into *out_dir*.
+
+    Parameters
+    ----------
+    study : Study
+        From :func:`soilbin.studies.spec.load_study`.
+    out_dir : str or Path
+        The study folder (created if missing); see the module docstring for its layout.
+    run_function, prepare_bed_function : callable or str, optional
+        The functions, or their dotted names; default: the study's ``runner`` and
+        ``bed_preparer``. Resolved here, before anything runs.
+    workers : int, optional
+        Worker processes of the local cluster (default: the number of CPUs).
+    scheduler : str, optional
+        ``None`` for a local cluster, ``"synchronous"`` to run in this process, or the
+        address of an existing Dask scheduler.
+    progress : bool
+        Show a progress display of runs done, running and failed (only on a terminal).
+
+    Returns
+    -------
+    StudyOutcome
+
+    Raises
+    ------
+    InputError
+        For unresolvable functions or conflicting *workers*/*scheduler*.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from soilbin.studies.spec import expand_study
+    >>> study = expand_study({"base": {"tool": {"depth": 0.2}, "bed": {"seed": 0}},
+    ...                       "axes": {"tool.depth": [0.1, 0.2], "seeds": [1]}})
+    >>> def prepare(bed, bed_dir): pass
+    >>> def run(scenario, bed_dir, run_dir):
+    ...     return {"draft_force": 4000 * scenario["tool"]["depth"]}
+    >>> outcome = run_study(study, tempfile.mkdtemp(), run, prepare, scheduler="synchronous")
+    >>> outcome.done, outcome.failed
+    (2, 0)
+    """
+    if workers is not None and scheduler is not None:
+        raise InputError("workers", workers, "left out when a scheduler is given")
+    if workers is not None and workers < 1:
+        raise InputError("workers", workers, "a positive number of worker processes")
+    run_function = _as_function(run_function or study.runner, "runner")
+    prepare_bed_function = _as_function(prepare_bed_function or study.bed_preparer, "bed_preparer")
+    out_dir = Path(out_dir)
+    runs_root, beds_root = out_dir / "runs", out_dir / "beds"
+    runs_root.mkdir(parents=True, exist_ok=True)
+    beds_root.mkdir(parents=True, exist_ok=True)
+    _remove_partials(runs_root)
+    _remove_partials(beds_root)
+
+    with ResultsStore(out_dir) as store:
+        store.register_study(study)
+        statuses = store.run_statuses()
+        skipped = recovered = 0
+        to_run: list[StudyRun] = []
+        for run in study.runs:
+            folder = runs_root / run.id
+            if is_complete(folder, "metrics.json"):
+                if statuses[run.id] == "done":
+                    skipped += 1
+                else:
+                    store.record_run(run.id, _read_folder_result(folder))
+                    recovered += 1
+            else:
+                to_run.append(run)
+        store.mark_pending(run.id for run in to_run)
+        tracker = _Tracker(store, total=len(study.runs), already=skipped + recovered)
+        with _progress_display(tracker, progress):
+            if scheduler == SYNCHRONOUS:
+                _run_in_process(
+                    study, to_run, runs_root, beds_root, run_function, prepare_bed_function, tracker
+                )
+            else:
+                _run_on_dask(
+                    study,
+                    to_run,
+                    runs_root,
+                    beds_root,
+                    run_function,
+                    prepare_bed_function,
+                    tracker,
+                    workers,
+                    scheduler,
+                )
+    return StudyOutcome(
+        total=len(study.runs),
+        skipped=skipped,
+        recovered=recovered,
+        done=tracker.done,
+        failed=tracker.failed,
+    )
+
+
+# -- tasks (they run on workers: no store access here) ------------------------------------
+
+
+def prepare_bed_task(
+    prepare_bed_function: BedFunction, bed_id: str, parameters: dict, beds_root: Path
+) -> dict[str, Any]:
+    """Prepare one bed into ``beds_root/bed_id`` unless it is already complete.
+
+    Returns a result mapping: ``status`` (``done``/``failed``), ``started``, ``finished``
+    (POSIX s), ``error`` and ``bed_dir``.
+    """
+    final = beds_root / bed_id
+    started = time.time()
+    result: dict[str, Any] = {"bed_id": bed_id, "bed_dir": str(final), "started": started}
+    if is_complete(final, "bed.json"):
+        return {**result, "status": "done", "finished": time.time(), "reused": True}
+    partial = beds_root / f".partial-{bed_id}-{uuid.uuid4().hex[:8]}"
+    partial.mkdir()
+    try:
+        prepare_bed_function(copy.deepcopy(parameters), partial)
+        (partial / "bed.json").write_text(json.dumps({"id": bed_id, "parameters": parameters}))
+        _replace_folder(partial, final)
+    except Exception:
+        shutil.rmtree(partial, ignore_errors=True)
+        return {
+            **result,
+            "status": "failed",
+            "finished": time.time(),
+            "error": traceback.format_exc(),
+        }
+    return {**result, "status": "done", "finished": time.time(), "reused": False}
+
+
+def execute_run_task(
+    run_function: RunFunction,
+    run_id: str,
+    name: str,
+    parameters: dict,
+    scenario: dict,
+    bed_result: dict[str, Any],
+    runs_root: Path,
+) -> dict[str, Any]:
+    """Execute one run into ``runs_root/run_id``; a failure is returned, not raised.
+
+    Returns a result mapping: ``status``, ``started``, ``finished`` (POSIX s), ``metrics``
+    (done) or ``error`` (failed).
+    """
+    started = time.time()
+    if bed_result["status"] != "done":
+        error = f"bed {bed_result['bed_id']} could not be prepared:\n{bed_result['error']}"
+        return {"status": "failed", "started": started, "finished": started, "error": error}
+    _announce_start(run_id, started)
+    partial = runs_root / f".partial-{run_id}-{uuid.uuid4().hex[:8]}"
+    partial.mkdir()
+    try:
+        metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
+        if not isinstance(metrics, dict):
+            raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
+        finished = time.time()
+        record = {
+            "id": run_id,
+            "name": name,
+            "parameters": parameters,
+            "scenario": scenario,
+            "started": started,
+            "finished": finished,
+        }
+        (partial / "run.json").write_text(json.dumps(record, indent=2))
+        (partial / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+        _replace_folder(partial, runs_root / run_id)
+    except Exception:
+        error = traceback.format_exc()
+        (partial / "error.txt").write_text(error)
+        _replace_folder(partial, runs_root / f"{run_id}.failed")
+        return {"status": "failed", "started": started, "finished": time.time(), "error": error}
+    return {"status": "done", "started": started, "finished": finished, "metrics": metrics}
+
+
+def _announce_start(run_id: str, started: float) -> None:
+    """Tell the client that a run started, when running on a Dask worker."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return
+    worker.log_event(_STARTED_TOPIC, {"run_id": run_id, "started": started})
+
+
+def _replace_folder(source: Path, target: Path) -> None:
+    if target.exists():
+        shutil.rmtree(target)
+    os.replace(source, target)
+
+
+def _remove_partials(root: Path) -> None:
+    for partial in root.glob(".partial-*"):
+        shutil.rmtree(partial, ignore_errors=True)
+
+
+def _read_folder_result(folder: Path) -> dict[str, Any]:
+    metrics = json.loads((folder / "metrics.json").read_text())
+    try:
+        record = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        record = {}
+    return {
+        "status": "done",
+        "metrics": metrics,
+        "started": record.get("started"),
+        "finished": record.get("finished"),
+    }
+
+
+def _as_function(function: Callable[..., Any] | str, field: str) -> Callable[..., Any]:
+    return resolve_function(function, field) if isinstance(function, str) else function
+
+
+# -- execution ----------------------------------------------------------------------------
+
+
+class _Tracker:
+    """Client-side bookkeeping: writes results into the store and counts them."""
+
+    def __init__(self, store: ResultsStore, total: int, already: int):
+        self.store = store
+        self.total = total
+        self.already = already
+        self.done = 0
+        self.failed = 0
+        self.running: set[str] = set()
+        self.finished_ids: set[str] = set()
+        self.listeners: list[Callable[[], None]] = []
+
+    def started(self, run_id: str, started: float) -> None:
+        if run_id in self.finished_ids:  # a late start notice
+            return
+        self.store.mark_running(run_id, started)
+        self.running.add(run_id)
+        self._notify()
+
+    def finished(self, run_id: str, result: dict[str, Any]) -> None:
+        self.store.record_run(run_id, result)
+        self.running.discard(run_id)
+        self.finished_ids.add(run_id)
+        if result["status"] == "done":
+            self.done += 1
+        else:
+            self.failed += 1
+        self._notify()
+
+    def bed_finished(self, bed_id: str, result: dict[str, Any]) -> None:
+        self.store.record_bed(bed_id, result)
+
+    def _notify(self) -> None:
+        for listener in self.listeners:
+            listener()
+
+
+def _beds_needed(study: Study, runs: list[StudyRun]) -> dict[str, dict]:
+    return {run.bed_id: study.beds[run.bed_id].parameters for run in runs}
+
+
+def _run_in_process(
+    study: Study,
+    runs: list[StudyRun],
+    runs_root: Path,
+    beds_root: Path,
+    run_function: RunFunction,
+    prepare_bed_function: BedFunction,
+    tracker: _Tracker,
+) -> None:
+    bed_results = {}
+    for bed_id, parameters in _beds_needed(study, runs).items():
+        bed_results[bed_id] = prepare_bed_task(prepare_bed_function, bed_id, parameters, beds_root)
+        tracker.bed_finished(bed_id, bed_results[bed_id])
+    for run in runs:
+        tracker.started(run.id, time.time())
+        result = execute_run_task(
+            run_function,
+            run.id,
+            run.name,
+            run.parameters,
+            run.scenario,
+            bed_results[run.bed_id],
+            runs_root,
+        )
+        tracker.finished(run.id, result)
+
+
+def _run_on_dask(
+    study: Study,
+    runs: list[StudyRun],
+    runs_root: Path,
+    beds_root: Path,
+    run_function: RunFunction,
+    prepare_bed_function: BedFunction,
+    tracker: _Tracker,
+    workers: int | None,
+    scheduler: str | None,
+) -> None:
+    if not runs:
+        return
+    token = uuid.uuid4().hex[:8]
+    with _dask_client(workers, scheduler) as client:
+        started: queue.Queue = queue.Queue()
+        client.subscribe_topic(_STARTED_TOPIC, lambda event: started.put(event[1]))
+        pending = {}
+        bed_futures = {}
+        for bed_id, parameters in _beds_needed(study, runs).items():
+            future = client.submit(
+                prepare_bed_task,
+                prepare_bed_function,
+                bed_id,
+                parameters,
+                beds_root,
+                key=f"bed-{bed_id}-{token}",
+                pure=False,
+            )
+            bed_futures[bed_id] = future
+            pending[future] = ("bed", bed_id)
+        for run in runs:
+            future = client.submit(
+                execute_run_task,
+                run_function,
+                run.id,
+                run.name,
+                run.parameters,
+                run.scenario,
+                bed_futures[run.bed_id],
+                runs_root,
+                key=f"run-{run.id}-{token}",
+                pure=False,
+            )
+            pending[future] = ("run", run.id)
+        while pending:
+            finished = [future for future in pending if future.done()]
+            for future in finished:
+                kind, item_id = pending.pop(future)
+                result = _future_result(future)
+                if kind == "bed":
+                    tracker.bed_finished(item_id, result)
+                else:
+                    tracker.finished(item_id, result)
+            # after the results, so that a worker's next start follows its last finish
+            _drain_started(started, tracker)
+            if not finished:
+                time.sleep(_POLL_S)
+        client.unsubscribe_topic(_STARTED_TOPIC)
+
+
+def _drain_started(started: queue.Queue, tracker: _Tracker) -> None:
+    while True:
+        try:
+            message = started.get_nowait()
+        except queue.Empty:
+            return
+        tracker.started(message["run_id"], message["started"])
+
+
+def _future_result(future: Any) -> dict[str, Any]:
+    """The task's result mapping, or a failed one when the task itself errored (worker lost)."""
+    if future.status == "finished":
+        return future.result()
+    now = time.time()
+    try:
+        error = repr(future.exception())
+    except Exception as exc:  # a cancelled future raises instead of returning its error
+        error = repr(exc)
+    return {
+        "status": "failed",
+        "started": None,
+        "finished": now,
+        "error": f"the Dask task did not complete: {error}",
+    }
+
+
+@contextlib.contextmanager
+def _dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with (
+        LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            env=WORKER_ENV,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+@contextlib.contextmanager
+def _progress_display(tracker: _Tracker, enabled: bool) -> Iterator[None]:
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if not enabled or not console.is_terminal:
+        yield
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("[bold]runs"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[state]}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as display:
+        task = display.add_task("runs", total=tracker.total, state="")
+
+        def refresh() -> None:
+            display.update(
+                task,
+                completed=tracker.already + tracker.done + tracker.failed,
+                state=(
+                    f"done {tracker.already + tracker.done} · running {len(tracker.running)}"
+                    f" · failed {tracker.failed}"
+                ),
+            )
+
+        tracker.listeners.append(refresh)
+        refresh()
+        yield

@@ -1,0 +1,422 @@
+"""Study files: a base scenario plus axes, expanded into runs.
+
+A study file (TOML) names a base scenario and the axes to vary::
+
+    name = "rake_sweep"
+    base = "../scenarios/demo.toml"      # or an inline [base] table
+    mode = "product"                     # full factorial; "zip" pairs the axes
+    runner = "soilbin.experiments.subsoiling:run_scenario"
+    bed_preparer = "soilbin.experiments.bed:prepare_bed_from_params"
+
+    [axes]
+    "tool.rake_angle_deg" = [15, 25, 35, 45]
+    seeds = [1, 2, 3]                    # replicate packings: sets bed.seed
+
+    [baseline]                           # the setting comparisons are made against
+    "tool.rake_angle_deg" = 35
+
+Axis keys are dotted paths into the scenario and must name a key of the base scenario
+(``bed.seed`` excepted). The scenario is otherwise opaque nested tables; only its ``bed`` table
+is read here: runs whose ``bed`` tables are identical (seed included) share one prepared bed.
+In ``zip`` mode the non-seed axes are paired element by element and the seeds are still
+crossed with every pair.
+
+Each run has a stable id, a short hash of its full scenario, so that a study run again with
+the same file recognises the runs it already finished.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+from soilbin.errors import InputError
+
+DEFAULT_RUNNER = "soilbin.experiments.subsoiling:run_scenario"
+DEFAULT_BED_PREPARER = "soilbin.experiments.bed:prepare_bed_from_params"
+SEED_AXIS = "bed.seed"
+"""The scenario key that the ``seeds`` axis sets: the replicate packing's random seed."""
+
+RESERVED_KEYS = frozenset(
+    {
+        "id",
+        "name",
+        "bed_id",
+        "status",
+        "current",
+        "attempts",
+        "parameters",
+        "scenario",
+        "metrics",
+        "started",
+        "finished",
+        "duration_s",
+        "error",
+        "metric",
+        "value",
+        "run_id",
+    }
+)
+"""Names used by the results store's own columns; an axis may not take them."""
+
+
+class _StudyFile(BaseModel):
+    """The study file as written, before expansion."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = None
+    description: str = ""
+    base: dict[str, Any] | str
+    axes: dict[str, list[Any]]
+    mode: Literal["product", "zip"] = "product"
+    runner: str = DEFAULT_RUNNER
+    bed_preparer: str = DEFAULT_BED_PREPARER
+    baseline: dict[str, Any] = {}
+
+    @field_validator("axes")
+    @classmethod
+    def _axes_not_empty(cls, axes: dict[str, list[Any]]) -> dict[str, list[Any]]:
+        if not axes:
+            raise ValueError("at least one axis")
+        return axes
+
+
+@dataclass(frozen=True)
+class StudyBed:
+    """One prepared bed shared by the runs whose ``bed`` tables equal *parameters*.
+
+    Attributes
+    ----------
+    id : str
+        Short hash of the canonical ``bed`` table.
+    parameters : dict
+        The scenario's ``bed`` table (lengths in m).
+    """
+
+    id: str
+    parameters: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of a study.
+
+    Attributes
+    ----------
+    id : str
+        Short hash of the full scenario: stable across invocations.
+    name : str
+        Readable label built from the axis values, e.g. ``rake_angle_deg=15_seed=1``.
+    parameters : dict
+        Axis key → value of this run (the seeds axis appears as ``bed.seed``).
+    scenario : dict
+        The base scenario with the axis values substituted.
+    bed_id : str
+        Id of the :class:`StudyBed` this run uses.
+    """
+
+    id: str
+    name: str
+    parameters: dict[str, Any]
+    scenario: dict[str, Any]
+    bed_id: str
+
+
+@dataclass(frozen=True)
+class Study:
+    """An expanded study: its axes, runs and distinct beds.
+
+    Attributes
+    ----------
+    name : str
+        Study name (from the file, else the file's stem).
+    axes : dict
+        Axis key → list of values, in file order; the seeds axis as ``bed.seed``.
+    mode : str
+        ``"product"`` or ``"zip"``.
+    runner, bed_preparer : str
+        Dotted names (``package.module:function``) of the run and bed functions.
+    baseline : dict
+        Axis key → value of the setting that comparisons are made against (may be empty).
+    runs : list of StudyRun
+    beds : dict
+        Bed id → :class:`StudyBed`.
+    """
+
+    name: str
+    description: str
+    axes: dict[str, list[Any]]
+    mode: str
+    runner: str
+    bed_preparer: str
+    baseline: dict[str, Any]
+    runs: list[StudyRun]
+    beds: dict[str, StudyBed]
+
+    @property
+    def setting_axes(self) -> list[str]:
+        """The axes other than the seed: the settings replicates are grouped by."""
+        return [key for key in self.axes if key != SEED_AXIS]
+
+
+def canonical_json(value: Any) -> str:
+    """Serialise *value* as canonical JSON (sorted keys, no spaces) for hashing.
+
+    Examples
+    --------
+    >>> canonical_json({"b": 1, "a": [1.5, "x"]})
+    '{"a":[1.5,"x"],"b":1}'
+    """
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+
+
+def short_hash(value: Any) -> str:
+    """Return a 12-hex-digit SHA-256 digest of ``canonical_json(value)``.
+
+    Examples
+    --------
+    >>> short_hash({"a": 1}) == short_hash({"a": 1})
+    True
+    >>> len(short_hash({"a": 1}))
+    12
+    """
+    return hashlib.sha256(canonical_json(value).encode()).hexdigest()[:12]
+
+
+def load_study(path: str | Path) -> Study:
+    """Read, validate and expand a study file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The study TOML file; a ``base = "file.toml"`` path is relative to it.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    InputError
+        If the file is missing, is not TOML, or a field is invalid; the message names the field.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "s.toml").write_text('''
+    ... [base]
+    ... tool = {depth = 0.25}
+    ... bed = {length = 0.6}
+    ... [axes]
+    ... "tool.depth" = [0.1, 0.2]
+    ... seeds = [1, 2]
+    ... ''')
+    >>> study = load_study(d / "s.toml")
+    >>> len(study.runs), len(study.beds)
+    (4, 2)
+    """
+    path = Path(path)
+    data = _read_toml(path, "study")
+    return expand_study(data, base_dir=path.parent, default_name=path.stem)
+
+
+def expand_study(
+    data: Mapping[str, Any], base_dir: str | Path = ".", default_name: str = "study"
+) -> Study:
+    """Validate a study given as a mapping (the parsed TOML) and expand it into runs.
+
+    Parameters
+    ----------
+    data : mapping
+        The study's tables, as :func:`tomllib.load` returns them.
+    base_dir : str or Path
+        Folder that a ``base = "file.toml"`` path is relative to.
+    default_name : str
+        Name used when *data* has none.
+
+    Returns
+    -------
+    Study
+
+    Examples
+    --------
+    >>> study = expand_study({
+    ...     "base": {"tool": {"kind": "bioinspired", "depth": 0.25}, "bed": {"seed": 0}},
+    ...     "axes": {"tool.kind": ["bioinspired", "conventional"], "seeds": [1, 2, 3]},
+    ... })
+    >>> len(study.runs), len(study.beds)
+    (6, 3)
+    >>> study.runs[0].name
+    'kind=bioinspired_seed=1'
+    """
+    try:
+        spec = _StudyFile.model_validate(dict(data))
+    except ValidationError as exc:
+        raise _input_error(exc) from None
+    base = _load_base(spec.base, Path(base_dir))
+    axes = _normalise_axes(spec.axes, base)
+    baseline = _check_baseline(spec.baseline, axes)
+    _check_identifier("runner", spec.runner)
+    _check_identifier("bed_preparer", spec.bed_preparer)
+    labels = _axis_labels(list(axes))
+    runs: list[StudyRun] = []
+    beds: dict[str, StudyBed] = {}
+    for parameters in _combinations(axes, spec.mode):
+        scenario = copy.deepcopy(base)
+        for key, value in parameters.items():
+            _set_dotted(scenario, key, copy.deepcopy(value))
+        bed = scenario.get("bed", {})
+        bed_id = short_hash(bed)
+        beds.setdefault(bed_id, StudyBed(id=bed_id, parameters=copy.deepcopy(bed)))
+        name = "_".join(f"{labels[k]}={_format_value(v)}" for k, v in parameters.items())
+        runs.append(
+            StudyRun(
+                id=short_hash(scenario),
+                name=name,
+                parameters=parameters,
+                scenario=scenario,
+                bed_id=bed_id,
+            )
+        )
+    return Study(
+        name=spec.name or default_name,
+        description=spec.description,
+        axes=axes,
+        mode=spec.mode,
+        runner=spec.runner,
+        bed_preparer=spec.bed_preparer,
+        baseline=baseline,
+        runs=runs,
+        beds=beds,
+    )
+
+
+def _read_toml(path: Path, field: str) -> dict[str, Any]:
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError:
+        raise InputError(field, str(path), "an existing TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(field, str(path), f"valid TOML ({exc})") from None
+
+
+def _input_error(exc: ValidationError) -> InputError:
+    error = exc.errors()[0]
+    field = ".".join(str(part) for part in error["loc"]) or "study"
+    return InputError(field, error.get("input"), error["msg"].lower())
+
+
+def _load_base(base: dict[str, Any] | str, base_dir: Path) -> dict[str, Any]:
+    scenario = base if isinstance(base, dict) else _read_toml(base_dir / base, "base")
+    try:
+        canonical_json(scenario)
+    except (TypeError, ValueError):
+        raise InputError("base", base, "tables of numbers, strings and booleans") from None
+    return scenario
+
+
+def _normalise_axes(axes: dict[str, list[Any]], base: dict[str, Any]) -> dict[str, list[Any]]:
+    if "seeds" in axes and SEED_AXIS in axes:
+        raise InputError("axes.seeds", axes["seeds"], f"given once, as seeds or as {SEED_AXIS}")
+    normalised: dict[str, list[Any]] = {}
+    for key, values in axes.items():
+        target = SEED_AXIS if key == "seeds" else key
+        field = f"axes.{key}"
+        if not values:
+            raise InputError(field, values, "a non-empty list of values")
+        if target.split(".")[0] in RESERVED_KEYS:
+            raise InputError(field, key, f"a key other than {sorted(RESERVED_KEYS)}")
+        if target != SEED_AXIS and not _has_dotted(base, target):
+            raise InputError("axes", key, "a dotted path to a key of the base scenario")
+        if target == SEED_AXIS and not all(
+            isinstance(v, int) and not isinstance(v, bool) for v in values
+        ):
+            raise InputError(field, values, "a list of integer seeds")
+        texts = [canonical_json(v) for v in values]
+        if len(set(texts)) != len(texts):
+            raise InputError(field, values, "a list of distinct values")
+        normalised[target] = list(values)
+    return normalised
+
+
+def _check_baseline(baseline: dict[str, Any], axes: dict[str, list[Any]]) -> dict[str, Any]:
+    for key, value in baseline.items():
+        if key not in axes or key == SEED_AXIS:
+            allowed = [k for k in axes if k != SEED_AXIS]
+            raise InputError("baseline", key, f"one of the setting axes {allowed}")
+        if value not in axes[key]:
+            raise InputError(f"baseline.{key}", value, f"one of the axis values {axes[key]}")
+    return dict(baseline)
+
+
+def _check_identifier(field: str, dotted: str) -> None:
+    if not re.fullmatch(r"[A-Za-z_][\w.]*[:.][A-Za-z_]\w*", dotted):
+        raise InputError(field, dotted, "a dotted name 'package.module:function'")
+
+
+def _combinations(axes: dict[str, list[Any]], mode: str) -> list[dict[str, Any]]:
+    settings = {k: v for k, v in axes.items() if k != SEED_AXIS}
+    keys = list(settings)
+    if mode == "zip":
+        lengths = {k: len(v) for k, v in settings.items()}
+        if len(set(lengths.values())) > 1:
+            raise InputError("axes", lengths, "lists of equal length in zip mode")
+        points = list(zip(*settings.values(), strict=True))
+    else:
+        points = list(itertools.product(*settings.values()))
+    seeds = axes.get(SEED_AXIS)
+    combinations = []
+    for point in points:
+        values = dict(zip(keys, point, strict=True))
+        if seeds is None:
+            combinations.append(values)
+        else:
+            combinations.extend({**values, SEED_AXIS: seed} for seed in seeds)
+    # Keep the file's axis order in every run's parameters.
+    return [{k: c[k] for k in axes} for c in combinations]
+
+
+def _has_dotted(table: dict[str, Any], key: str) -> bool:
+    node: Any = table
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _set_dotted(table: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = table
+    for part in parts[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise InputError("axes", key, f"a path through tables ({part!r} is a value)")
+        node = child
+    node[parts[-1]] = value
+
+
+def _axis_labels(keys: list[str]) -> dict[str, str]:
+    leaves = [key.rsplit(".", 1)[-1] for key in keys]
+    return {
+        key: leaf if leaves.count(leaf) == 1 else key
+        for key, leaf in zip(keys, leaves, strict=True)
+    }
+
+
+def _format_value(value: Any) -> str:
+    text = value if isinstance(value, str) else canonical_json(value)
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-")

@@ -1,0 +1,156 @@
+from pathlib import Path
+
+import pytest
+
+from soilbin.errors import InputError
+from soilbin.studies.spec import SEED_AXIS, expand_study, load_study, short_hash
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "studies"
+
+BASE = {
+    "tool": {"kind": "bioinspired", "rake_angle_deg": 35, "depth": 0.25, "speed": 1.34},
+    "bed": {"seed": 1, "length": 0.5, "width": 0.3, "depth": 0.25, "particle_diameter": 0.025},
+}
+
+
+def study_of(axes, **fields):
+    return expand_study({"base": BASE, "axes": axes, **fields})
+
+
+def test_full_factorial_expansion_counts_and_substitutes_values():
+    study = study_of(
+        {
+            "tool.kind": ["bioinspired", "conventional"],
+            "tool.rake_angle_deg": [15, 25, 35, 45],
+            "tool.depth": [0.05, 0.1, 0.15, 0.2, 0.25],
+            "seeds": [1, 2, 3],
+        }
+    )
+    assert len(study.runs) == 2 * 4 * 5 * 3
+    assert len({run.id for run in study.runs}) == len(study.runs)
+    assert len(study.beds) == 3
+    run = study.runs[-1]
+    assert run.parameters == {
+        "tool.kind": "conventional",
+        "tool.rake_angle_deg": 45,
+        "tool.depth": 0.25,
+        SEED_AXIS: 3,
+    }
+    assert run.scenario["tool"]["rake_angle_deg"] == 45
+    assert run.scenario["bed"]["seed"] == 3
+    assert run.scenario["tool"]["speed"] == 1.34
+    assert run.name == "kind=conventional_rake_angle_deg=45_depth=0.25_seed=3"
+    assert study.setting_axes == ["tool.kind", "tool.rake_angle_deg", "tool.depth"]
+    # the base is not modified by the expansion
+    assert BASE["tool"]["rake_angle_deg"] == 35
+
+
+def test_zip_mode_pairs_settings_and_crosses_seeds():
+    study = study_of(
+        {"tool.rake_angle_deg": [15, 45], "tool.depth": [0.1, 0.2], "seeds": [1, 2]}, mode="zip"
+    )
+    pairs = [(r.parameters["tool.rake_angle_deg"], r.parameters["tool.depth"]) for r in study.runs]
+    assert pairs == [(15, 0.1), (15, 0.1), (45, 0.2), (45, 0.2)]
+
+
+def test_run_ids_are_stable_hashes_of_the_scenario():
+    first = study_of({"tool.depth": [0.1, 0.2], "seeds": [1]})
+    reordered_base = {"bed": dict(reversed(BASE["bed"].items())), "tool": BASE["tool"]}
+    second = expand_study(
+        {"base": reordered_base, "axes": {"seeds": [1], "tool.depth": [0.1, 0.2]}}
+    )
+    assert sorted(r.id for r in first.runs) == sorted(r.id for r in second.runs)
+    assert first.runs[0].id == short_hash(first.runs[0].scenario)
+    # pinned: a change of the hashing would orphan every finished run of existing studies
+    assert (
+        short_hash({"tool": {"depth": 0.1}, "bed": {"seed": 1}}) == "6600c2df5fed"
+    )  # sha256 of {"bed":{"seed":1},"tool":{"depth":0.1}}
+
+
+def test_runs_with_identical_bed_tables_share_a_bed():
+    study = study_of({"tool.kind": ["bioinspired", "conventional"], "seeds": [1, 2, 3]})
+    assert len(study.beds) == 3
+    by_seed = {}
+    for run in study.runs:
+        by_seed.setdefault(run.parameters[SEED_AXIS], set()).add(run.bed_id)
+    assert all(len(ids) == 1 for ids in by_seed.values())
+    assert {study.beds[i].parameters["seed"] for ids in by_seed.values() for i in ids} == {1, 2, 3}
+    # a bed axis other than the seed also splits the beds
+    wider = study_of({"bed.width": [0.3, 0.4], "seeds": [1, 2]})
+    assert len(wider.beds) == 4
+
+
+def test_base_scenario_file_is_read_relative_to_the_study(tmp_path):
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "demo.toml").write_text('[tool]\nkind = "bioinspired"\ndepth = 0.2\n')
+    (tmp_path / "study.toml").write_text(
+        'base = "scenarios/demo.toml"\n[axes]\n"tool.depth" = [0.1, 0.2]\nseeds = [4]\n'
+    )
+    study = load_study(tmp_path / "study.toml")
+    assert study.name == "study"
+    assert [r.scenario["bed"]["seed"] for r in study.runs] == [4, 4]
+    assert [r.scenario["tool"]["depth"] for r in study.runs] == [0.1, 0.2]
+
+
+@pytest.mark.parametrize(
+    ("stem", "runs", "beds", "setting"),
+    [
+        ("compare_shanks", 6, 3, ("tool.kind", ["bioinspired", "conventional"])),
+        ("rake_sweep", 12, 3, ("tool.rake_angle_deg", [15, 25, 35, 45])),
+        ("depth_sweep", 15, 3, ("tool.depth", [0.05, 0.1, 0.15, 0.2, 0.25])),
+    ],
+)
+def test_example_studies_expand_at_demo_and_paper_size(stem, runs, beds, setting):
+    for suffix, length, diameter in (("", 0.5, 0.025), ("_paper", 2.0, 0.008)):
+        study = load_study(EXAMPLES / f"{stem}{suffix}.toml")
+        assert (len(study.runs), len(study.beds)) == (runs, beds)
+        assert study.axes[setting[0]] == setting[1]
+        bed = study.runs[0].scenario["bed"]
+        assert (bed["length"], bed["particle_diameter"]) == (length, diameter)
+        assert study.runs[0].scenario["tool"]["speed"] == 1.34
+        assert study.baseline
+
+
+def test_example_sweeps_hold_the_other_setting_fixed():
+    rake = load_study(EXAMPLES / "rake_sweep.toml")
+    assert {r.scenario["tool"]["depth"] for r in rake.runs} == {0.25}
+    depth = load_study(EXAMPLES / "depth_sweep.toml")
+    assert {r.scenario["tool"]["rake_angle_deg"] for r in depth.runs} == {35}
+
+
+@pytest.mark.parametrize(
+    ("fields", "field"),
+    [
+        ({"axes": {"tool.rake_angel_deg": [15]}}, "axes"),
+        ({"axes": {"tool.depth": []}}, "axes.tool.depth"),
+        ({"axes": {"tool.depth": [0.1, 0.1]}}, "axes.tool.depth"),
+        ({"axes": {"seeds": [1.5]}}, "axes.seeds"),
+        ({"axes": {"seeds": [1], "bed.seed": [2]}}, "axes.seeds"),
+        ({"axes": {}}, "axes"),
+        ({"axes": {"tool.depth": 0.1}}, "axes.tool.depth"),
+        ({"axes": {"tool.depth": [0.1]}, "mode": "diagonal"}, "mode"),
+        ({"axes": {"tool.depth": [0.1]}, "repeats": 3}, "repeats"),
+        ({"axes": {"tool.depth": [0.1, 0.2], "tool.kind": ["a"]}, "mode": "zip"}, "axes"),
+        ({"axes": {"tool.depth": [0.1]}, "baseline": {"tool.kind": "x"}}, "baseline"),
+        ({"axes": {"tool.depth": [0.1]}, "baseline": {"tool.depth": 0.3}}, "baseline.tool.depth"),
+        ({"axes": {"seeds": [1]}, "baseline": {"bed.seed": 1}}, "baseline"),
+        ({"axes": {"tool.depth": [0.1]}, "runner": "not a name"}, "runner"),
+        ({"axes": {"tool.depth.value": [0.1]}}, "axes"),
+    ],
+)
+def test_bad_study_fields_raise_input_error_naming_the_field(fields, field):
+    with pytest.raises(InputError) as caught:
+        expand_study({"base": BASE, **fields})
+    assert caught.value.field == field
+
+
+def test_missing_base_file_and_bad_toml_name_the_field(tmp_path):
+    (tmp_path / "study.toml").write_text('base = "nowhere.toml"\n[axes]\nseeds = [1]\n')
+    with pytest.raises(InputError, match=r"base = .*nowhere\.toml"):
+        load_study(tmp_path / "study.toml")
+    (tmp_path / "broken.toml").write_text("[axes\n")
+    with pytest.raises(InputError) as caught:
+        load_study(tmp_path / "broken.toml")
+    assert caught.value.field == "study"
+    with pytest.raises(InputError, match="an existing TOML file"):
+        load_study(tmp_path / "absent.toml")
