@@ -139,3 +139,10 @@ def test_summarize_groups_long_table():
     assert table.attrs["confidence"] == 0.9
     expected = summarize_replicates([4.0, 5.0, 6.0], 0.9)
     assert table.loc[1, "ci_high"] == pytest.approx(expected.ci_high)
+
+
+def test_summarize_groups_keeps_groups_whose_runs_all_failed():
+    df = pd.DataFrame({"angle": [15, 15, 25], "draft": [1.0, 3.0, float("nan")]})
+    table = summarize_groups(df, "angle", ["draft"])
+    assert table["n"].tolist() == [2, 0]
+    assert math.isnan(table.loc[1, "mean"]) and table.loc[1, "confidence"] == 0.95

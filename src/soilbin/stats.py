@@ -9,7 +9,7 @@ the baseline explicitly and carry it into their output.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 import pandas as pd
@@ -68,6 +68,9 @@ class WelchResult:
     t: float
     df: float
     p_value: float
+
+
+_SUMMARY_FIELDS = tuple(f.name for f in fields(ReplicateSummary))
 
 
 def _as_values(values: Sequence[float] | np.ndarray, field: str) -> np.ndarray:
@@ -147,7 +150,8 @@ def summarize_groups(
     -------
     pandas.DataFrame
         Columns: the ``by`` columns, ``metric`` and the fields of :class:`ReplicateSummary`;
-        ``attrs["confidence"]`` holds the level.
+        ``attrs["confidence"]`` holds the level. A group without any finite value of a metric
+        (all its runs failed) gets ``n = 0`` and NaN statistics.
 
     Examples
     --------
@@ -163,10 +167,13 @@ def summarize_groups(
     for group, part in data.groupby(keys, sort=True):
         group = group if isinstance(group, tuple) else (group,)
         for metric in metrics:
-            summary = summarize_replicates(part[metric].to_numpy(), confidence)
-            rows.append(
-                {**dict(zip(keys, group, strict=True)), "metric": metric, **asdict(summary)}
-            )
+            values = part[metric].to_numpy(dtype=float)
+            if np.isfinite(values).any():
+                summary = asdict(summarize_replicates(values, confidence))
+            else:  # every run of the group failed: keep the row, with n = 0
+                summary = {**dict.fromkeys(_SUMMARY_FIELDS, float("nan")), "n": 0}
+                summary["confidence"] = confidence
+            rows.append({**dict(zip(keys, group, strict=True)), "metric": metric, **summary})
     table = pd.DataFrame(rows)
     table.attrs["confidence"] = confidence
     return table

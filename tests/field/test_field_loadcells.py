@@ -114,6 +114,8 @@ def test_bad_tables_are_rejected():
         analyze_draft(pd.DataFrame({"time": t, "a": ["x"] * 5}), [0.0])
     with pytest.raises(InputError, match="window"):
         analyze_draft(pd.DataFrame({"time": t, "a": t}), [0.0], window=(0.5, 0.5))
+    with pytest.raises(InputError, match="missing"):
+        analyze_draft(pd.DataFrame({"time": t, "a": t, "pass": [1, 1, None, 2, 2]}), [0.0])
     with pytest.raises(InputError, match="window"):
         analyze_draft(pd.DataFrame({"time": t, "a": t}), [0.0], window=(2.0, 3.0))
 

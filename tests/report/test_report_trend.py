@@ -44,6 +44,8 @@ def test_sd_bars_and_single_run_settings():
     assert _bar_half_lengths(ax) == pytest.approx([np.std([0.01, 0.03], ddof=1), 0.0])
     with pytest.raises(InputError, match="error"):
         draw_trend(ax, df, "depth", "ridge", error="range")
+    with pytest.raises(InputError, match="numeric"):
+        draw_trend(ax, df.assign(depth=["a", "a", "b"]), "depth", "ridge")
 
 
 def test_plot_trends_one_panel_per_metric_with_labels():

@@ -204,7 +204,7 @@ def analyze_draft(
     data = table[[*channels, TIME_COLUMN]]
     if not all(pd.api.types.is_numeric_dtype(data[c]) for c in data.columns):
         raise InputError("channels", channels, "numeric columns (N, and time in s)")
-    if data.isna().to_numpy().any():
+    if data.isna().to_numpy().any() or (replicate_column and table[replicate_column].isna().any()):
         raise InputError("samples", "missing values", "complete rows (no empty cells)")
     if window is not None and not window[0] < window[1]:
         raise InputError("window", window, "start < end (s)")

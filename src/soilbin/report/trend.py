@@ -100,6 +100,8 @@ def draw_trend(
     if error not in ERROR_BARS:
         raise InputError("error", error, f"one of {ERROR_BARS}")
     _check_columns(data, [setting, metric])
+    if not pd.api.types.is_numeric_dtype(data[setting]):
+        raise InputError(setting, str(data[setting].dtype), "a numeric swept variable")
     summary = summarize_groups(data, setting, [metric], confidence)
     x, mean = summary[setting].to_numpy(dtype=float), summary["mean"].to_numpy()
     if error == "ci":
