@@ -202,18 +202,18 @@ def find_furrow_boundary(
 ) -> FurrowBoundary:
     """Extract the furrow boundary and cross-sectional area at a gradient threshold.
 
-    Steps: (1) edge cells = gradient magnitude ≥ ``threshold``; when ``background`` (the
-    undisturbed heat map on the same lattice) is given, the gradient is taken of the count change
-    ``after − before`` instead, so that features of the bed present before tillage (a sparse
-    surface layer, packing noise of unmoved particles) cancel; the Sobel filter is linear, so
-    for a uniform bed this is the same as the gradient of the after map. (2) The zone top is closed by a virtual edge row and the holes of the edge mask
-    are filled (MATLAB ``imfill(…, 'holes')``): this yields the edge band plus everything it
-    encloses. (3) Only the connected part that crosses the tool path (the column holding
-    ``tool_y``) and touches the top is kept: the loosened region connected to the surface and
-    the tool. (4) In each column of that region the boundary lies at the middle of the deepest
-    run of edge cells (for a sharp count step the Sobel band is two cells thick and its middle is
-    the step). (5) Area = Σ depth × cell width. Flat parts of the boundary are located exactly;
-    the Sobel band rounds each sharp corner outward by about one cell area.
+    Steps: (1) edge cells = gradient magnitude ≥ ``threshold``; when ``background`` (the undisturbed
+    heat map on the same lattice) is given, the gradient is taken of the count change ``after −
+    before`` instead, so that features of the bed present before tillage (a sparse surface layer,
+    packing noise of unmoved particles) cancel; the Sobel filter is linear, so for a uniform bed
+    this is the same as the gradient of the after map. (2) The zone top is closed by a virtual edge
+    row and the holes of the edge mask are filled (MATLAB ``imfill(…, 'holes')``): this yields the
+    edge band plus everything it encloses. (3) Only the connected part that crosses the tool path
+    (the column holding ``tool_y``) and touches the top is kept: the loosened region connected to
+    the surface and the tool. (4) In each column of that region the boundary lies at the middle of
+    the deepest run of edge cells (for a sharp count step the Sobel band is two cells thick and its
+    middle is the step). (5) Area = Σ depth × cell width. Flat parts of the boundary are located
+    exactly; the Sobel band rounds each sharp corner outward by about one cell area.
 
     Parameters
     ----------
