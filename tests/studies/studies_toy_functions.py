@@ -53,3 +53,8 @@ def log_lines(study_dir: Path, name: str) -> list[str]:
     """The lines of a log file in the study folder (empty when it does not exist)."""
     path = Path(study_dir) / name
     return path.read_text().splitlines() if path.exists() else []
+
+
+def run_interrupted(scenario: dict, bed_dir: Path, run_dir: Path) -> dict:
+    """Stand for a user pressing Ctrl-C during a run."""
+    raise KeyboardInterrupt

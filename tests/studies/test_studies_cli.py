@@ -90,3 +90,13 @@ def test_bad_study_file_and_folder_exit_2(tmp_path, capsys):
     assert "axes = 'tool.dpth' is not allowed" in capsys.readouterr().err
     assert soilbin("study", "status", tmp_path) == 2
     assert soilbin("study", "summary", tmp_path, "--baseline", "kind") == 2
+
+
+def test_an_interrupted_study_says_how_to_resume(tmp_path, capsys):
+    study = write_study(tmp_path)
+    runner = "studies_toy_functions:run_interrupted"
+    args = ("study", study, "--out", tmp_path / "out", "--scheduler", "synchronous")
+    assert soilbin(*args, "--runner", runner) == 130
+    assert "run the same command again" in capsys.readouterr().err
+    assert soilbin(*args) == 0
+    assert "4 done now" in capsys.readouterr().out

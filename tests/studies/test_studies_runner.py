@@ -1,6 +1,7 @@
 import json
 import sqlite3
 
+import numpy as np
 import pytest
 import studies_toy_functions as toy
 
@@ -197,6 +198,23 @@ def test_bad_runner_and_execution_options_raise_input_error(tmp_path):
     assert caught.value.field == "workers"
     with pytest.raises(InputError, match="positive"):
         run_study(study, tmp_path, toy.run_scenario, toy.prepare_bed, workers=0)
+
+
+def test_numpy_metrics_are_stored_as_numbers_and_unserialisable_ones_fail_the_run(tmp_path):
+    study = make_study(kinds=("bioinspired",), depths=(0.1,), seeds=(1, 2))
+
+    def numpy_metrics(scenario, bed_dir, run_dir):
+        if scenario["bed"]["seed"] == 2:
+            return {"draft_force": object()}
+        return {"draft_force": np.float32(95.5), "profile": np.array([0.0, 0.01])}
+
+    outcome = run_synchronously(study, tmp_path, numpy_metrics)
+    assert (outcome.done, outcome.failed) == (1, 1)
+    assert metric_rows(tmp_path) == [(study.runs[0].id, "draft_force", 95.5)]
+    with ResultsStore(tmp_path) as store:
+        runs = store.runs_frame()
+    assert json.loads(runs["metrics"].iloc[0])["profile"] == [0.0, 0.01]
+    assert "not JSON-serialisable" in runs["error"].iloc[1]
 
 
 def test_a_run_function_returning_no_dict_fails_that_run(tmp_path):

@@ -55,15 +55,19 @@ def run_command(
     from soilbin.studies.spec import load_study
 
     study = load_study(study_file)
-    outcome = run_study(
-        study,
-        out,
-        run_function=runner,
-        prepare_bed_function=bed_preparer,
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-    )
+    try:
+        outcome = run_study(
+            study,
+            out,
+            run_function=runner,
+            prepare_bed_function=bed_preparer,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+        )
+    except KeyboardInterrupt:
+        typer.echo("interrupted: run the same command again to finish the study", err=True)
+        raise typer.Exit(130) from None
     typer.echo(
         f"{study.name}: {outcome.total} runs; {outcome.skipped} already done, "
         f"{outcome.recovered} recovered, {outcome.done} done now, {outcome.failed} failed"

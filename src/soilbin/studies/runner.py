@@ -45,6 +45,7 @@ import contextlib
 import copy
 import importlib
 import json
+import logging
 import os
 import queue
 import shutil
@@ -301,6 +302,7 @@ def execute_run_task(
         metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
         if not isinstance(metrics, dict):
             raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
+        metrics = json.loads(json.dumps(metrics, default=_to_builtin))
         finished = time.time()
         record = {
             "id": run_id,
@@ -319,6 +321,13 @@ def execute_run_task(
         _replace_folder(partial, runs_root / f"{run_id}.failed")
         return {"status": "failed", "started": started, "finished": time.time(), "error": error}
     return {"status": "done", "started": started, "finished": finished, "metrics": metrics}
+
+
+def _to_builtin(value: Any) -> Any:
+    """Convert NumPy scalars and arrays in metrics to Python numbers and lists."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"a metric of type {type(value).__name__} is not JSON-serialisable")
 
 
 def _announce_start(run_id: str, started: float) -> None:
@@ -534,6 +543,7 @@ def _dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            silence_logs=logging.ERROR,
             env=WORKER_ENV,
         ) as cluster,
         Client(cluster) as client,
