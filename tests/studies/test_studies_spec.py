@@ -144,6 +144,20 @@ def test_bad_study_fields_raise_input_error_naming_the_field(fields, field):
     assert caught.value.field == field
 
 
+def test_validation_messages_name_the_field_plainly():
+    with pytest.raises(InputError) as caught:
+        expand_study({"base": 5, "axes": {"seeds": [1]}})
+    assert str(caught.value) == (
+        "base = 5 is not allowed: must be a table or the path of a scenario file"
+    )
+    with pytest.raises(InputError) as caught:
+        expand_study({"axes": {"seeds": [1]}})
+    assert str(caught.value) == "base = None is not allowed: must be given: the field is required"
+    with pytest.raises(InputError) as caught:
+        expand_study({"base": BASE, "axes": {"tool.depth": 0.1}})
+    assert str(caught.value) == "axes.tool.depth = 0.1 is not allowed: must be a valid list"
+
+
 def test_missing_base_file_and_bad_toml_name_the_field(tmp_path):
     (tmp_path / "study.toml").write_text('base = "nowhere.toml"\n[axes]\nseeds = [1]\n')
     with pytest.raises(InputError, match=r"base = .*nowhere\.toml"):

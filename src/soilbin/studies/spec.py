@@ -88,7 +88,7 @@ class _StudyFile(BaseModel):
     @classmethod
     def _axes_not_empty(cls, axes: dict[str, list[Any]]) -> dict[str, list[Any]]:
         if not axes:
-            raise ValueError("at least one axis")
+            raise ValueError("a table of at least one axis")
         return axes
 
 
@@ -315,8 +315,15 @@ def _read_toml(path: Path, field: str) -> dict[str, Any]:
 
 def _input_error(exc: ValidationError) -> InputError:
     error = exc.errors()[0]
-    field = ".".join(str(part) for part in error["loc"]) or "study"
-    return InputError(field, error.get("input"), error["msg"].lower())
+    # pydantic names the member of a union in the location, e.g. ("base", "dict[str,any]")
+    parts = [str(part) for part in error["loc"] if not str(part).endswith("]")]
+    field = ".".join(parts) or "study"
+    if error["type"] == "missing":
+        return InputError(field, None, "given: the field is required")
+    if field == "base":
+        return InputError(field, error.get("input"), "a table or the path of a scenario file")
+    allowed = re.sub(r"^(input should be|value error,) ", "", error["msg"], flags=re.IGNORECASE)
+    return InputError(field, error.get("input"), allowed)
 
 
 def _load_base(base: dict[str, Any] | str, base_dir: Path) -> dict[str, Any]:
