@@ -14,6 +14,7 @@ Units are those of the input coordinates (metres everywhere in soilbin).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,7 +35,7 @@ def _ring_edges(polygon: Polygon) -> list[tuple[tuple[float, float], tuple[float
     edges = []
     for ring in [oriented.exterior, *oriented.interiors]:
         coords = [tuple(c) for c in ring.coords]
-        edges.extend(zip(coords[:-1], coords[1:], strict=True))
+        edges.extend(itertools.pairwise(coords))
     return edges
 
 

@@ -51,7 +51,7 @@ def load_tool_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     >>> import tempfile, os, trimesh
     >>> path = os.path.join(tempfile.mkdtemp(), "box.stl")
     >>> _ = trimesh.creation.box((10.0, 20.0, 30.0)).export(path)
-    >>> [round(e, 3) for e in load_tool_mesh(path, units="mm").extents]
+    >>> [round(float(e), 3) for e in load_tool_mesh(path, units="mm").extents]
     [0.01, 0.02, 0.03]
     """
     if units not in UNITS_TO_METRES:

@@ -39,11 +39,12 @@ shank front.
 ``shank_length`` above the claw tip, both meeting at that tip; the claw tip sits at the middle
 of the share's nose, (0, h/2), so the share is laid over the claw's nose and the two always
 overlap (a tip shared with the share's tip would pinch the solid to a point at some rake
-angles). The tool's top is therefore h/2 above ``shank_length``. The edges come from a ``profile.json`` written by ``soilbin profile``
-(``inner`` → front, ``outer`` → back, each x = p(z) in metres) or, by default, from a built-in
-claw curve: each edge is a circular arc through the tip that turns up into a vertical line
-(front: radius R1, leaving the tip at ``tip_angle_deg``; back: radius R2, leaving the tip at the
-angle that makes the straight upper part L2 = ``top_chord`` deep).
+angles). The tool's top is therefore h/2 above ``shank_length``. The edges come from a
+``profile.json`` written by ``soilbin profile`` (``inner`` → front, ``outer`` → back, each
+x = p(z) in metres) or, by default, from a built-in claw curve: each edge is a circular arc
+through the tip that turns up into a vertical line. The front arc has radius R1 and leaves the
+tip at ``tip_angle_deg``; the back arc has radius R2 and leaves the tip at the flatter angle
+that makes the straight upper part L2 = ``top_chord`` deep.
 
 Both tools come out as one watertight mesh with outward normals, a few hundred to about two
 thousand triangles, the soil-engaging faces facing +x; translate by (0, 0, −depth) to run it at a
@@ -248,7 +249,7 @@ def build_conventional_shank(
     Examples
     --------
     >>> mesh = build_conventional_shank(35.0)
-    >>> bool(mesh.is_watertight), [round(v, 3) for v in mesh.bounds[1]]
+    >>> bool(mesh.is_watertight), [round(float(v), 3) for v in mesh.bounds[1]]
     (True, [0.0, 0.02, 0.35])
     """
     width = _require_positive("shank_width", shank_width)
@@ -263,14 +264,14 @@ def build_conventional_shank(
     return extrude_side_profiles([(plate, width), (share, share_w)])
 
 
-def default_claw_edges(
+def default_claw_arcs(
     *,
     front_radius: float = 0.145,
     back_radius: float = 0.230,
     top_chord: float = 0.080,
     tip_angle_deg: float = 35.0,
-) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
-    """The built-in claw curve: front and back edges x(z) [m] meeting at the tip (0, 0).
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Centres and radii of the built-in claw curve's front and back arcs, claw tip at (0, 0).
 
     Each edge is a circular arc through the tip, concave towards +x, that turns vertical and
     continues straight up. The front arc has radius R1 and leaves the tip at ``tip_angle_deg``
@@ -288,6 +289,54 @@ def default_claw_edges(
 
     Returns
     -------
+    ((float, float, float), (float, float, float))
+        (centre x, centre z, radius) of the front and the back arc [m].
+
+    Examples
+    --------
+    >>> (fx, fz, r1), (bx, bz, r2) = default_claw_arcs()
+    >>> round((bx - r2) - (fx - r1), 3)  # the vertical parts are L2 apart
+    -0.08
+    """
+    r1 = _require_positive("front_radius", front_radius)
+    r2 = _require_positive("back_radius", back_radius)
+    chord = _require_positive("top_chord", top_chord)
+    if not (isinstance(tip_angle_deg, int | float) and 0 < tip_angle_deg < 90):
+        raise InputError("tip_angle_deg", tip_angle_deg, "an angle in (0, 90) degrees")
+    psi1 = np.radians(90.0 - tip_angle_deg)
+    setback = chord + r1 * (1.0 - np.cos(psi1))  # the back edge's vertical part behind the tip
+    cos_psi2 = 1.0 - setback / r2
+    if not 0.0 <= cos_psi2 < np.cos(psi1):
+        raise InputError(
+            "back_radius",
+            back_radius,
+            f"between {setback:.4f} m and {setback / (1 - np.cos(psi1)):.4f} m for these "
+            "front_radius, top_chord and tip_angle_deg (the back edge must leave the tip "
+            "below the front edge and never turn downwards)",
+        )
+    psi2 = np.arccos(cos_psi2)
+    return (
+        (float(r1 * np.cos(psi1)), float(r1 * np.sin(psi1)), r1),
+        (float(r2 * np.cos(psi2)), float(r2 * np.sin(psi2)), r2),
+    )
+
+
+def default_claw_edges(
+    *,
+    front_radius: float = 0.145,
+    back_radius: float = 0.230,
+    top_chord: float = 0.080,
+    tip_angle_deg: float = 35.0,
+) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
+    """The built-in claw curve: front and back edges x(z) [m] meeting at the tip (0, 0).
+
+    Parameters
+    ----------
+    front_radius, back_radius, top_chord, tip_angle_deg
+        As for :func:`default_claw_arcs`.
+
+    Returns
+    -------
     (callable, callable)
         ``front(z)`` and ``back(z)``, horizontal positions [m] at heights z ≥ 0 [m].
 
@@ -297,34 +346,22 @@ def default_claw_edges(
     >>> round(float(front(1.0) - back(1.0)), 3)  # far up, the edges are L2 apart
     0.08
     """
-    r1 = _require_positive("front_radius", front_radius)
-    r2 = _require_positive("back_radius", back_radius)
-    chord = _require_positive("top_chord", top_chord)
-    if not (isinstance(tip_angle_deg, int | float) and 0 < tip_angle_deg < 90):
-        raise InputError("tip_angle_deg", tip_angle_deg, "an angle in (0, 90) degrees")
-    psi1 = np.radians(90.0 - tip_angle_deg)
-    cos_psi2 = 1.0 - (chord + r1 * (1.0 - np.cos(psi1))) / r2
-    if not 0.0 <= cos_psi2 < np.cos(psi1):
-        raise InputError(
-            "back_radius",
-            back_radius,
-            f"between {chord + r1 * (1 - np.cos(psi1)):.4f} m and "
-            f"{(chord + r1 * (1 - np.cos(psi1))) / (1 - np.cos(psi1)):.4f} m for these "
-            "front_radius, top_chord and tip_angle_deg (the back edge must leave the tip "
-            "below the front edge and never turn downwards)",
-        )
-    psi2 = np.arccos(cos_psi2)
+    arcs = default_claw_arcs(
+        front_radius=front_radius,
+        back_radius=back_radius,
+        top_chord=top_chord,
+        tip_angle_deg=tip_angle_deg,
+    )
 
-    def arc_edge(radius: float, psi: float) -> Callable[[np.ndarray], np.ndarray]:
-        centre_x, centre_z = radius * np.cos(psi), radius * np.sin(psi)
-
+    def arc_edge(centre_x: float, centre_z: float, radius: float):
         def edge(z):
             dz = np.minimum(np.asarray(z, dtype=float), centre_z) - centre_z
             return centre_x - np.sqrt(np.maximum(radius**2 - dz**2, 0.0))
 
         return edge
 
-    return arc_edge(r1, psi1), arc_edge(r2, psi2)
+    front_arc, back_arc = arcs
+    return arc_edge(*front_arc), arc_edge(*back_arc)
 
 
 def load_profile(profile: str | Path | Mapping) -> dict:
@@ -386,6 +423,47 @@ def _band_polygon(front, back, length: float) -> Polygon:
     return _largest_polygon(Polygon(ring))
 
 
+def claw_band_side_view(
+    profile: str | Path | Mapping, shank_length: float | None = None
+) -> Polygon:
+    """Side view (x–z, metres) of a profile's claw band, claw tip at the origin.
+
+    Parameters
+    ----------
+    profile : path or mapping
+        A ``profile.json`` (see :func:`load_profile`).
+    shank_length : float or None
+        Height of the band [m]; None: the profile's ``length_m``. The curve is scaled
+        uniformly to it.
+
+    Returns
+    -------
+    shapely.geometry.Polygon
+        The band between the inner (front) and outer (back) edges.
+
+    Examples
+    --------
+    >>> band = claw_band_side_view({"inner": {"coefficients": [0.0, 0.0]},
+    ...     "outer": {"coefficients": [-0.2, -0.01]}, "length_m": 0.35, "width_m": 0.025})
+    >>> round(band.area, 5)  # a triangle of base 0.35 m and height 0.07 m, widened by 0.01 m
+    0.01575
+    """
+    data = load_profile(profile)
+    length = float(data["length_m"])
+    height = length if shank_length is None else _require_positive("shank_length", shank_length)
+    factor = height / length
+    inner = np.asarray(data["inner"]["coefficients"], dtype=float)
+    outer = np.asarray(data["outer"]["coefficients"], dtype=float)
+
+    def front(z):
+        return factor * np.polyval(inner, np.asarray(z) / factor)
+
+    def back(z):
+        return factor * np.polyval(outer, np.asarray(z) / factor)
+
+    return _band_polygon(front, back, height)
+
+
 def bioinspired_side_view(
     rake_angle_deg: float = 35.0,
     profile: str | Path | Mapping | None = None,
@@ -436,23 +514,11 @@ def bioinspired_side_view(
             tip_angle_deg=tip_angle_deg,
         )
         height = 0.35 if shank_length is None else _require_positive("shank_length", shank_length)
+        band = _band_polygon(front, back, height)
     else:
-        data = load_profile(profile)
-        length = float(data["length_m"])
-        height = length if shank_length is None else _require_positive("shank_length", shank_length)
-        factor = height / length
-        inner = np.asarray(data["inner"]["coefficients"], dtype=float)
-        outer = np.asarray(data["outer"]["coefficients"], dtype=float)
-
-        def front(z):
-            return factor * np.polyval(inner, np.asarray(z) / factor)
-
-        def back(z):
-            return factor * np.polyval(outer, np.asarray(z) / factor)
-
+        band = claw_band_side_view(profile, shank_length)
     nose_middle_z = 0.5 * _nose_height(share)
-    band = shapely.affinity.translate(_band_polygon(front, back, height), yoff=nose_middle_z)
-    return band, share
+    return shapely.affinity.translate(band, yoff=nose_middle_z), share
 
 
 def _nose_height(share: Polygon) -> float:
