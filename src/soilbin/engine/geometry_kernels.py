@@ -1,0 +1,325 @@
+"""Numba kernels for particle–geometry contacts: planes, open cylinders, triangle meshes.
+
+Per particle, contacts with every geometry are found each step and matched by key to the
+particle's own history slots (plastic overlap, tangential spring), so one particle writes only
+its own row and particles run in parallel. Forces and torques on each geometry are summed per
+chunk of particles and reduced afterwards (deterministic).
+
+A sphere touching a mesh across a shared edge or vertex sees the same closest point on every
+triangle there: such edge/vertex contacts are merged into one, and dropped altogether when the
+same mesh already has a face-interior contact with the particle (face priority), so a sphere
+rolling over a flat two-triangle plate feels one contact, not two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.options import FASTMATH
+
+KEY_PLANE = 0
+KEY_CYLINDER = 1 << 40
+KEY_TRIANGLE = 2 << 40
+
+
+@njit(cache=True)
+def closest_point_on_triangle(px, py, pz, tri):
+    """Closest point of triangle *tri* (3, 3) to p and its region (0 = face interior).
+
+    Regions: 0 face, 1–3 vertices a, b, c, 4–6 edges ab, ac, bc (Ericson 2005, §5.1.5).
+
+    Examples
+    --------
+    >>> t = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> closest_point_on_triangle(0.2, 0.2, 1.0, t)
+    (0.2, 0.2, 0.0, 0)
+    """
+    ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
+    abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az
+    acx, acy, acz = tri[2, 0] - ax, tri[2, 1] - ay, tri[2, 2] - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    d1 = abx * apx + aby * apy + abz * apz
+    d2 = acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return ax, ay, az, 1
+    bpx, bpy, bpz = px - tri[1, 0], py - tri[1, 1], pz - tri[1, 2]
+    d3 = abx * bpx + aby * bpy + abz * bpz
+    d4 = acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return tri[1, 0], tri[1, 1], tri[1, 2], 2
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        s = d1 / (d1 - d3)
+        return ax + s * abx, ay + s * aby, az + s * abz, 4
+    cpx, cpy, cpz = px - tri[2, 0], py - tri[2, 1], pz - tri[2, 2]
+    d5 = abx * cpx + aby * cpy + abz * cpz
+    d6 = acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return tri[2, 0], tri[2, 1], tri[2, 2], 3
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        s = d2 / (d2 - d6)
+        return ax + s * acx, ay + s * acy, az + s * acz, 5
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        bx, by, bz = tri[1, 0], tri[1, 1], tri[1, 2]
+        return (
+            bx + s * (tri[2, 0] - bx),
+            by + s * (tri[2, 1] - by),
+            bz + s * (tri[2, 2] - bz),
+            6,
+        )
+    denom = 1.0 / (va + vb + vc)
+    v_ = vb * denom
+    w_ = vc * denom
+    return (
+        ax + abx * v_ + acx * w_,
+        ay + aby * v_ + acy * w_,
+        az + abz * v_ + acz * w_,
+        0,
+    )
+
+
+@njit(cache=True)
+def build_triangle_grid(tri, margin, cell):
+    """Bin triangles into a uniform grid: each triangle in every cell its AABB ± margin meets.
+
+    Returns (lo, dims, start, items) with ``items[start[c]:start[c+1]]`` the triangles of cell c.
+    """
+    t = tri.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = tri[:, :, k].min() - margin
+        hi[k] = tri[:, :, k].max() + margin
+    dims = np.empty(3, np.int64)
+    for k in range(3):
+        dims[k] = int((hi[k] - lo[k]) / cell) + 1
+    ncell = dims[0] * dims[1] * dims[2]
+    start = np.zeros(ncell + 1, np.int64)
+    rng = np.empty((t, 6), np.int64)
+    for m in range(t):
+        for k in range(3):
+            a = min(tri[m, 0, k], tri[m, 1, k], tri[m, 2, k]) - margin
+            b = max(tri[m, 0, k], tri[m, 1, k], tri[m, 2, k]) + margin
+            rng[m, k] = max(int((a - lo[k]) / cell), 0)
+            rng[m, 3 + k] = min(int((b - lo[k]) / cell), dims[k] - 1)
+        for i in range(rng[m, 0], rng[m, 3] + 1):
+            for j in range(rng[m, 1], rng[m, 4] + 1):
+                for k in range(rng[m, 2], rng[m, 5] + 1):
+                    start[(i * dims[1] + j) * dims[2] + k + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    items = np.empty(start[ncell], np.int64)
+    for m in range(t):
+        for i in range(rng[m, 0], rng[m, 3] + 1):
+            for j in range(rng[m, 1], rng[m, 4] + 1):
+                for k in range(rng[m, 2], rng[m, 5] + 1):
+                    c = (i * dims[1] + j) * dims[2] + k
+                    items[fill[c]] = m
+                    fill[c] += 1
+    return lo, dims, start, items
+
+
+@njit(cache=True)
+def _add_candidate(
+    m, cap, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd
+):
+    if face == 0:
+        for s in range(m):
+            if bg[s] == g and bface[s] == 0:
+                ex = bq[s, 0] - qx
+                ey = bq[s, 1] - qy
+                ez = bq[s, 2] - qz
+                if ex * ex + ey * ey + ez * ez < 1e-20:
+                    return m  # same edge/vertex point from a neighbouring triangle
+    if m >= cap:
+        return m + 1
+    bkey[m] = key
+    bg[m] = g
+    bface[m] = face
+    bq[m, 0] = qx
+    bq[m, 1] = qy
+    bq[m, 2] = qz
+    bn[m, 0] = nx
+    bn[m, 1] = ny
+    bn[m, 2] = nz
+    bd[m] = delta
+    return m + 1
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def geometry_forces(
+    nchunks, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi, wcount,
+    plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
+    tri, tri_geom, grid_lo, grid_cell, grid_dims, grid_start, grid_items,
+    geom_mat, geom_vel, geom_omega, geom_center,
+    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net, out,
+):  # fmt: skip
+    """Add particle–geometry forces; per-chunk geometry sums (F, τ about centre, count) to out.
+
+    ``out`` has shape (nchunks, G, 7); returns the largest number of contacts one particle had
+    (the caller raises if it exceeds the slot capacity).
+    """
+    n = x.shape[0]
+    cap = wkey.shape[1]
+    bcap = 2 * cap
+    worst = np.zeros(nchunks, np.int64)
+    size = (n + nchunks - 1) // nchunks
+    for c in prange(nchunks):
+        bkey = np.empty(bcap, np.int64)
+        bg = np.empty(bcap, np.int64)
+        bface = np.empty(bcap, np.int64)
+        bq = np.empty((bcap, 3))
+        bn = np.empty((bcap, 3))
+        bd = np.empty(bcap)
+        nkey = np.empty(cap, np.int64)
+        nd0 = np.empty(cap)
+        nxi = np.empty((cap, 3))
+        for k in range(out.shape[1]):
+            for q in range(7):
+                out[c, k, q] = 0.0
+        for i in range(c * size, min(n, (c + 1) * size)):
+            ri = radius[i]
+            px, py, pz = x[i, 0], x[i, 1], x[i, 2]
+            m = 0
+            for p in range(plane_pt.shape[0]):
+                dist = (
+                    (px - plane_pt[p, 0]) * plane_n[p, 0]
+                    + (py - plane_pt[p, 1]) * plane_n[p, 1]
+                    + (pz - plane_pt[p, 2]) * plane_n[p, 2]
+                )
+                if -ri < dist < ri:
+                    m = _add_candidate(
+                        m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
+                        py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
+                        -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
+                    )  # fmt: skip
+            for q in range(cyl_base.shape[0]):
+                rx = px - cyl_base[q, 0]
+                ry = py - cyl_base[q, 1]
+                rz = pz - cyl_base[q, 2]
+                along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+                if along < 0.0 or along > cyl_len[q]:
+                    continue
+                ux = rx - along * cyl_axis[q, 0]
+                uy = ry - along * cyl_axis[q, 1]
+                uz = rz - along * cyl_axis[q, 2]
+                rr = np.sqrt(ux * ux + uy * uy + uz * uz)
+                gap = cyl_radius[q] - rr
+                if rr == 0.0 or abs(gap) >= ri:
+                    continue
+                sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
+                m = _add_candidate(
+                    m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
+                    py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
+                    sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
+                )  # fmt: skip
+            if tri.shape[0] > 0:
+                ci = int((px - grid_lo[0]) / grid_cell)
+                cj = int((py - grid_lo[1]) / grid_cell)
+                ck = int((pz - grid_lo[2]) / grid_cell)
+                if (
+                    px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
+                    and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
+                ):  # fmt: skip
+                    cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
+                    for s in range(grid_start[cell], grid_start[cell + 1]):
+                        t = grid_items[s]
+                        qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
+                        ex, ey, ez = qx - px, qy - py, qz - pz
+                        d2 = ex * ex + ey * ey + ez * ez
+                        if d2 >= ri * ri or d2 == 0.0:
+                            continue
+                        dist = np.sqrt(d2)
+                        m = _add_candidate(
+                            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1 if region == 0 else 0,
+                            qx, qy, qz, ri - dist, ex / dist, ey / dist, ez / dist,
+                            bkey, bg, bface, bq, bn, bd,
+                        )  # fmt: skip
+            if m > bcap:
+                worst[c] = max(worst[c], m)
+                m = bcap
+            # face priority: drop edge/vertex contacts of a mesh that has a face contact here
+            kept = 0
+            for s in range(m):
+                if bface[s] == 0:
+                    skip = False
+                    for u in range(m):
+                        if bface[u] == 1 and bg[u] == bg[s] and bkey[u] >= KEY_TRIANGLE:
+                            skip = True
+                            break
+                    if skip:
+                        continue
+                if kept >= cap:
+                    kept += 1
+                    continue
+                g = bg[s]
+                d0 = 0.0
+                sx = 0.0
+                sy = 0.0
+                sz = 0.0
+                for u in range(wcount[i]):
+                    if wkey[i, u] == bkey[s]:
+                        d0 = wd0[i, u]
+                        sx = wxi[i, u, 0]
+                        sy = wxi[i, u, 1]
+                        sz = wxi[i, u, 2]
+                        break
+                nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
+                delta = bd[s]
+                arm = ri - delta
+                ox = bq[s, 0] - geom_center[g, 0]
+                oy = bq[s, 1] - geom_center[g, 1]
+                oz = bq[s, 2] - geom_center[g, 2]
+                gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
+                gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
+                gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
+                vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
+                vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
+                vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
+                a_ = material[i]
+                b_ = geom_mat[g]
+                fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
+                    delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri,
+                    k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
+                    coh[a_, b_], dt, coh_version, dashpot, use_net,
+                )  # fmt: skip
+                nkey[kept] = bkey[s]
+                nd0[kept] = d0
+                nxi[kept, 0] = sx
+                nxi[kept, 1] = sy
+                nxi[kept, 2] = sz
+                kept += 1
+                fx = -fnet * nx + ftx
+                fy = -fnet * ny + fty
+                fz = -fnet * nz + ftz
+                force[i, 0] += fx
+                force[i, 1] += fy
+                force[i, 2] += fz
+                torque[i, 0] += arm * (ny * ftz - nz * fty)
+                torque[i, 1] += arm * (nz * ftx - nx * ftz)
+                torque[i, 2] += arm * (nx * fty - ny * ftx)
+                mroll[i] += mu_r[a_, b_] * flim * arm
+                out[c, g, 0] -= fx
+                out[c, g, 1] -= fy
+                out[c, g, 2] -= fz
+                out[c, g, 3] -= oy * fz - oz * fy
+                out[c, g, 4] -= oz * fx - ox * fz
+                out[c, g, 5] -= ox * fy - oy * fx
+                out[c, g, 6] += 1.0
+            if kept > cap:
+                worst[c] = max(worst[c], kept)
+                kept = cap
+            for u in range(kept):
+                wkey[i, u] = nkey[u]
+                wd0[i, u] = nd0[u]
+                wxi[i, u, 0] = nxi[u, 0]
+                wxi[i, u, 1] = nxi[u, 1]
+                wxi[i, u, 2] = nxi[u, 2]
+            wcount[i] = kept
+    return worst.max()

@@ -1,0 +1,64 @@
+"""Velocity-Verlet time integration of translation and rotation, with gravity and the
+rolling-resistance limiter (:func:`soilbin.engine.laws.rolling.apply_rolling_resistance`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from soilbin.engine.laws.rolling import apply_rolling_resistance
+
+
+@njit(parallel=True, cache=True)
+def half_kick(v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
+    """v += ½Δt (F/m + g); ω += ½Δt τ/I, then rolling resistance over ½Δt (never reversing ω).
+
+    Examples
+    --------
+    >>> v = np.zeros((1, 3)); w = np.zeros((1, 3)); f = np.array([[2.0, 0, 0]])
+    >>> half_kick(v, w, f, np.zeros((1, 3)), np.zeros(1), np.ones(1), np.ones(1), 0, 0, 0, 0.5)
+    >>> v.tolist()
+    [[1.0, 0.0, 0.0]]
+    """
+    for i in prange(v.shape[0]):
+        inv_m = 1.0 / mass[i]
+        v[i, 0] += half_dt * (force[i, 0] * inv_m + gx)
+        v[i, 1] += half_dt * (force[i, 1] * inv_m + gy)
+        v[i, 2] += half_dt * (force[i, 2] * inv_m + gz)
+        inv_i = 1.0 / inertia[i]
+        wx = w[i, 0] + half_dt * torque[i, 0] * inv_i
+        wy = w[i, 1] + half_dt * torque[i, 1] * inv_i
+        wz = w[i, 2] + half_dt * torque[i, 2] * inv_i
+        w[i, 0], w[i, 1], w[i, 2] = apply_rolling_resistance(
+            wx, wy, wz, mroll[i], inertia[i], half_dt
+        )
+
+
+@njit(parallel=True, cache=True)
+def drift(x, v, dt, x_build, force, torque, mroll, nchunks):
+    """x += Δt v; zero the force accumulators; return the largest squared displacement since
+    the last neighbour-list build, m²."""
+    n = x.shape[0]
+    size = (n + nchunks - 1) // nchunks
+    worst = np.zeros(nchunks)
+    for c in prange(nchunks):
+        m = 0.0
+        for i in range(c * size, min(n, (c + 1) * size)):
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+            x[i, 2] += dt * v[i, 2]
+            dx = x[i, 0] - x_build[i, 0]
+            dy = x[i, 1] - x_build[i, 1]
+            dz = x[i, 2] - x_build[i, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 > m:
+                m = d2
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            force[i, 2] = 0.0
+            torque[i, 0] = 0.0
+            torque[i, 1] = 0.0
+            torque[i, 2] = 0.0
+            mroll[i] = 0.0
+        worst[c] = m
+    return worst.max()

@@ -1,0 +1,48 @@
+"""Switchable options of the contact model (the open points of CONTACT_MODELS.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from soilbin.errors import InputError
+
+#: LLVM fast-math flags of the contact kernels: reciprocal division and fused multiply-add
+#: only (no reassociation), so results stay deterministic and within round-off of IEEE.
+FASTMATH = {"arcp", "contract"}
+
+
+@dataclass(frozen=True)
+class ContactOptions:
+    """Options of the soil contact model, with documented defaults.
+
+    Parameters
+    ----------
+    cohesion_version : {"V2", "V1"}
+        Linear cohesion contact area: V2 (default; EDEM 2017.2+, which the paper's EDEM 2020
+        used, and closer to the paper's bed density in our prototype) or V1.
+    normal_dashpot : bool
+        Add a viscous normal dashpot (damping ratio = the pair's damping factor) on top of the
+        HSCM hysteresis. Default False: the restitution is then exactly e, as HSCM intends; with
+        it, an impact set to e = 0.208 rebounds near 0.18 (CONTACT_MODELS.md §2).
+    limits_use_net_force : bool
+        Coulomb and rolling limits from the net normal force after cohesion (True) or from the
+        repulsive part (False, default).
+
+    Examples
+    --------
+    >>> ContactOptions().cohesion_code
+    2
+    """
+
+    cohesion_version: str = "V2"
+    normal_dashpot: bool = False
+    limits_use_net_force: bool = False
+
+    def __post_init__(self):
+        if self.cohesion_version not in ("V1", "V2"):
+            raise InputError("cohesion_version", self.cohesion_version, "'V1' or 'V2'")
+
+    @property
+    def cohesion_code(self) -> int:
+        """1 for V1, 2 for V2, as the kernels take it."""
+        return 1 if self.cohesion_version == "V1" else 2

@@ -1,0 +1,386 @@
+"""The simulation loop: ``step = neighbours → forces → geometry → integrate``, with time-series
+recorders, snapshot callbacks, timed events, particle deletion and checkpoint state.
+
+A step is velocity Verlet: half kick with F(t), drift, move the geometry, rebuild the list if
+some particle moved more than half the skin, compute F(t + Δt), half kick.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from soilbin.engine.contacts import pair_forces
+from soilbin.engine.geometry_contacts import GeometryContacts
+from soilbin.engine.integrate import drift, half_kick
+from soilbin.engine.neighbors import NeighborList
+from soilbin.engine.options import ContactOptions
+from soilbin.engine.state import Particles
+from soilbin.engine.timestep import choose_time_step
+from soilbin.errors import InputError
+from soilbin.materials import MaterialTable
+
+_PARTICLE_KEYS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
+                  "material", "ids", "force", "torque", "rolling", "x_build")  # fmt: skip
+
+
+@dataclass
+class GeometryForceSeries:
+    """Force (N), torque about the reference point (N·m), contact count and reference
+    position (m) of each geometry, sampled every ``every`` steps."""
+
+    names: list[str]
+    every: int = 1
+    time: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    positions: list = field(default_factory=list)
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        """``time`` (T,), and per geometry ``<name>`` (T, 7) and ``<name>.position`` (T, 3)."""
+        vals = np.array(self.values).reshape(-1, len(self.names), 7)
+        pos = np.array(self.positions).reshape(-1, len(self.names), 3)
+        out = {"time": np.array(self.time)}
+        for k, name in enumerate(self.names):
+            out[name] = vals[:, k, :]
+            out[f"{name}.position"] = pos[:, k, :]
+        return out
+
+
+class Simulation:
+    """A DEM simulation of spheres and geometry.
+
+    Parameters
+    ----------
+    particles : Particles
+    materials : MaterialTable
+    geometries : list, optional
+        :class:`~soilbin.engine.walls.Plane`, ``Cylinder`` and ``TriangleMesh`` objects.
+    gravity : sequence of 3 floats
+        m/s².
+    dt : float, optional
+        Time step, s; default from :func:`~soilbin.engine.timestep.choose_time_step`, and a
+        requested value above the stable limit is refused.
+    options : ContactOptions, optional
+    threads : int, optional
+        Worker threads (default: all cores).
+    skin : float, optional
+        Verlet skin, m (default 0.1 × the mean diameter).
+    neighbor_capacity, geometry_capacity : int
+        Slots per particle; overflow raises a :class:`~soilbin.errors.CapacityError`.
+    domain : (lo, hi), optional
+        Box (m); particles must start inside, and are removed when they leave it.
+    steps_per_contact_period : float
+        Default Δt = T_c / this (see :mod:`soilbin.engine.timestep`).
+
+    Examples
+    --------
+    >>> from soilbin.materials import paper_loam
+    >>> from soilbin.engine.walls import box_walls
+    >>> p = Particles.from_spheres([[0.05, 0.05, 0.0045]], 0.004, 2000.0)
+    >>> sim = Simulation(p, paper_loam(), box_walls((0, 0, 0), (0.1, 0.1, 0.1), 1), threads=1)
+    >>> sim.run(0.01, progress=False)
+    >>> round(float(sim.particles.position[0, 2]), 4) < 0.0045
+    True
+    """
+
+    def __init__(
+        self,
+        particles: Particles,
+        materials: MaterialTable,
+        geometries=(),
+        gravity=(0.0, 0.0, -9.81),
+        dt: float | None = None,
+        options: ContactOptions | None = None,
+        threads: int | None = None,
+        skin: float | None = None,
+        neighbor_capacity: int = 16,
+        geometry_capacity: int = 6,
+        domain=None,
+        steps_per_contact_period: float = 20.0,
+    ):
+        self.materials = materials
+        self.options = options or ContactOptions()
+        self.tables = materials.pair_arrays()
+        self.gravity = np.asarray(gravity, float)
+        self.threads = int(threads or numba.config.NUMBA_NUM_THREADS)
+        if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
+            raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
+        n_mat = len(materials.materials)
+        if len(particles) and (particles.material.min() < 0 or particles.material.max() >= n_mat):
+            raise InputError("particles.material", int(particles.material.max()), f"< {n_mat}")
+        self.geometry = GeometryContacts(geometries, geometry_capacity)
+        for g in self.geometry.geometries:
+            if not 0 <= g.material < n_mat:
+                raise InputError(f"geometry[{g.name}].material", g.material, f"0..{n_mat - 1}")
+        self.domain = None
+        if domain is not None:
+            lo, hi = (np.asarray(d, float) for d in domain)
+            self.domain = (lo, hi)
+            outside = ~np.all((particles.position >= lo) & (particles.position <= hi), axis=1)
+            if outside.any():
+                raise InputError(
+                    "particles.position", f"{int(outside.sum())} particles outside the domain",
+                    f"inside {lo.tolist()}..{hi.tolist()}",
+                )  # fmt: skip
+        numba.set_num_threads(self.threads)
+        self.time_step = choose_time_step(
+            particles.radius, particles.mass, particles.material,
+            [g.material for g in self.geometry.geometries], materials, dt, steps_per_contact_period,
+        )  # fmt: skip
+        self.dt = self.time_step.dt
+        if skin is None:
+            skin = 0.2 * float(np.mean(particles.radius)) if len(particles) else 0.0
+        self.neighbors = NeighborList(neighbor_capacity, skin)
+        self.time = 0.0
+        self.steps = 0
+        self.contact_count = 0
+        self.lost_particles = 0
+        self.recorders: list[tuple[int, Callable]] = []
+        self.events: list[tuple[float, Callable]] = []
+        self.forces = GeometryForceSeries([g.name for g in self.geometry.geometries])
+        self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
+        self._load_particles(particles)
+        self._compute_forces()
+
+    # ----------------------------------------------------------------- particles
+    def _load_particles(self, particles: Particles, source=None) -> None:
+        n = len(particles)
+        p = {k: np.ascontiguousarray(v) for k, v in particles.arrays().items()}
+        p["force"] = np.zeros((n, 3))
+        p["torque"] = np.zeros((n, 3))
+        p["rolling"] = np.zeros(n)
+        self.p = p
+        if source is None:
+            self.geometry.resize(n)
+            source = np.full(n, -1, np.int64)
+        self._rebuild(source)
+
+    @property
+    def particles(self) -> Particles:
+        """The particles now (views of the engine's arrays, in the engine's order)."""
+        return Particles.from_arrays(self.p)
+
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+        return len(self.p["radius"])
+
+    def delete_particles(self, mask: np.ndarray) -> int:
+        """Remove the particles where *mask* is True; return how many were removed."""
+        mask = np.asarray(mask, bool)
+        keep = np.flatnonzero(~mask)
+        removed = self.n - len(keep)
+        if removed == 0:
+            return 0
+        for k in _PARTICLE_KEYS:
+            self.p[k] = np.ascontiguousarray(self.p[k][keep])
+        self.geometry.reorder(keep)
+        self._rebuild(keep.astype(np.int64))
+        self._compute_forces_after_change()
+        return removed
+
+    def delete_above(self, z: float) -> int:
+        """Remove particles whose centre lies above height *z* (m)."""
+        return self.delete_particles(self.p["position"][:, 2] > z)
+
+    def _rebuild(self, source) -> None:
+        t0 = _time.perf_counter()
+        if self.domain is not None and self.n:
+            lo, hi = self.domain
+            inside = np.all((self.p["position"] >= lo) & (self.p["position"] <= hi), axis=1)
+            if not inside.all():
+                keep = np.flatnonzero(inside)
+                self.lost_particles += self.n - len(keep)
+                for k in _PARTICLE_KEYS:
+                    if k in self.p:
+                        self.p[k] = np.ascontiguousarray(self.p[k][keep])
+                self.geometry.reorder(keep)
+                source = np.asarray(source)[keep]
+        if self.n:
+            order = self.neighbors.rebuild(self.p["position"], self.p["radius"], np.asarray(source))
+            for k in _PARTICLE_KEYS:
+                if k in self.p:
+                    self.p[k] = np.ascontiguousarray(self.p[k][order])
+            self.geometry.reorder(order)
+        self.p["x_build"] = self.p["position"].copy()
+        self.timings["neighbors"] += _time.perf_counter() - t0
+
+    def _compute_forces_after_change(self) -> None:
+        self.p["force"][:] = 0.0
+        self.p["torque"][:] = 0.0
+        self.p["rolling"][:] = 0.0
+        self._compute_forces()
+
+    # ----------------------------------------------------------------- stepping
+    def _compute_forces(self) -> None:
+        t0 = _time.perf_counter()
+        self.contact_count = pair_forces(
+            self.p, self.neighbors, self.tables, self.dt, self.options, self.threads
+        )
+        t1 = _time.perf_counter()
+        self.geometry.add_forces(
+            self.p, self.time, self.dt, self.tables, self.options, self.threads
+        )
+        t2 = _time.perf_counter()
+        self.timings["pairs"] += t1 - t0
+        self.timings["geometry"] += t2 - t1
+
+    def _half_kick(self) -> None:
+        p = self.p
+        g = self.gravity
+        half_kick(p["velocity"], p["angular_velocity"], p["force"], p["torque"], p["rolling"],
+                  p["mass"], p["inertia"], g[0], g[1], g[2], 0.5 * self.dt)  # fmt: skip
+
+    def step(self) -> None:
+        """Advance one time step."""
+        p = self.p
+        t0 = _time.perf_counter()
+        self._half_kick()
+        nchunks = max(1, min(8 * self.threads, self.n // 1024 or 1))
+        moved2 = drift(p["position"], p["velocity"], self.dt, p["x_build"], p["force"],
+                       p["torque"], p["rolling"], nchunks)  # fmt: skip
+        self.timings["integrate"] += _time.perf_counter() - t0
+        self.time += self.dt
+        self.steps += 1
+        if moved2 > (0.5 * self.neighbors.skin) ** 2:
+            self._rebuild(np.arange(self.n, dtype=np.int64))
+        self._compute_forces()
+        t0 = _time.perf_counter()
+        self._half_kick()
+        self.timings["integrate"] += _time.perf_counter() - t0
+        if self.steps % self.forces.every == 0:
+            self.forces.time.append(self.time)
+            self.forces.values.append(self.geometry.last.copy())
+            self.forces.positions.append(
+                np.array([g.reference_point(self.time) for g in self.geometry.geometries])
+            )
+        for every, recorder in self.recorders:
+            if self.steps % every == 0:
+                recorder(self)
+
+    def add_recorder(self, callback: Callable, interval: float) -> None:
+        """Call ``callback(sim)`` every *interval* seconds of simulated time."""
+        self.recorders.append((max(1, round(interval / self.dt)), callback))
+
+    def add_event(self, at_time: float, callback: Callable) -> None:
+        """Call ``callback(sim)`` once, at the first step reaching *at_time* (s)."""
+        self.events.append((float(at_time), callback))
+        self.events.sort(key=lambda e: e[0])
+
+    def _fire_events(self) -> None:
+        while self.events and self.events[0][0] <= self.time + 0.5 * self.dt:
+            _, callback = self.events.pop(0)
+            callback(self)
+
+    def run(self, duration: float, progress: bool | None = None, label: str = "DEM") -> None:
+        """Advance *duration* seconds of simulated time."""
+        if not duration >= 0.0:
+            raise InputError("duration", duration, ">= 0")
+        self.run_until(lambda sim: False, duration, progress=progress, label=label)
+
+    def run_until(
+        self,
+        condition: Callable,
+        max_duration: float,
+        check_interval: float | None = None,
+        progress: bool | None = None,
+        label: str = "DEM",
+    ) -> bool:
+        """Step until ``condition(sim)`` is true (checked every *check_interval* s) or
+        *max_duration* s have passed; return whether the condition was met."""
+        n_steps = math.ceil(max_duration / self.dt - 1e-9)
+        check = max(1, round((check_interval or self.dt) / self.dt))
+        bar = _Progress(label, n_steps * self.dt, self, progress)
+        met = False
+        with bar:
+            for k in range(n_steps):
+                self._fire_events()
+                self.step()
+                if (k + 1) % check == 0 and condition(self):
+                    met = True
+                    break
+                if k % 50 == 0:
+                    bar.update(k + 1)
+        return met
+
+    # ----------------------------------------------------------------- state
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything a restart needs, by name (particle arrays, list, histories)."""
+        out = {k: self.p[k] for k in _PARTICLE_KEYS}
+        out.update(self.neighbors.arrays())
+        out.update(self.geometry.arrays())
+        return out
+
+    def state_meta(self) -> dict:
+        """Scalars a restart needs."""
+        return {"time": self.time, "steps": self.steps, "dt": self.dt,
+                "lost_particles": self.lost_particles}  # fmt: skip
+
+    def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Restore a state saved with :meth:`state_arrays` and :meth:`state_meta` into a
+        simulation built with the same scene; the continued run reproduces the original."""
+        for k in _PARTICLE_KEYS:
+            self.p[k] = np.ascontiguousarray(arrays[k])
+        self.neighbors.load_arrays(arrays)
+        self.geometry.load_arrays(arrays)
+        self.time = float(meta["time"])
+        self.steps = int(meta["steps"])
+        self.dt = float(meta["dt"])
+        self.lost_particles = int(meta.get("lost_particles", 0))
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy of all particles, J."""
+        return self.particles.kinetic_energy()
+
+
+class _Progress:
+    """A rich progress bar on a terminal (simulated time, particle-steps/s, time left)."""
+
+    def __init__(self, label, total_time, sim, enabled):
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.sim = sim
+        self.total = total_time
+        self.label = label
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress(
+                TextColumn("{task.description}"), BarColumn(),
+                TextColumn("t = {task.fields[t]:.4f} s"), TextColumn("{task.fields[rate]}"),
+                TimeElapsedColumn(), TimeRemainingColumn(), transient=False,
+            )  # fmt: skip
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=self.total, t=self.sim.time, rate="")
+            self.t0 = _time.perf_counter()
+            self.s0 = self.sim.steps
+        return self
+
+    def update(self, _k):
+        if self.enabled:
+            elapsed = max(_time.perf_counter() - self.t0, 1e-9)
+            rate = (self.sim.steps - self.s0) * self.sim.n / elapsed
+            self.bar.update(
+                self.task,
+                completed=(self.sim.steps - self.s0) * self.sim.dt,
+                t=self.sim.time,
+                rate=f"{rate / 1e6:.2f} M particle-steps/s",
+            )
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.bar.update(self.task, completed=self.total, t=self.sim.time)
+            self.bar.stop()
