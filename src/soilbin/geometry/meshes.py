@@ -11,7 +11,6 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import numpy as np
 import trimesh
 
 from soilbin.errors import InputError
@@ -139,7 +138,7 @@ def describe_tool_mesh(mesh: trimesh.Trimesh) -> dict:
     return {
         "triangles": len(mesh.faces),
         "watertight": watertight,
-        "volume_m3": float(np.round(mesh.volume, 12)) if watertight else None,
+        "volume_m3": float(mesh.volume) if watertight else None,
         "area_m2": float(mesh.area),
         "bounds_min_m": [float(v) for v in mesh.bounds[0]],
         "bounds_max_m": [float(v) for v in mesh.bounds[1]],

@@ -23,6 +23,7 @@ smoothed gradient, 0 … 1) to pin them.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -314,7 +315,9 @@ def _tip_height(inner: Polynomial, outer: Polynomial, z_low: float, span: float)
 def _load_gray(image: str | Path | np.ndarray) -> np.ndarray:
     if isinstance(image, str | Path):
         try:
-            image = skimage.io.imread(image)
+            with warnings.catch_warnings():  # imageio's plugin probing warns on unreadable files
+                warnings.simplefilter("ignore", DeprecationWarning)
+                image = skimage.io.imread(image)
         except Exception as exc:  # imageio raises several types for unreadable files
             raise InputError("image", str(image), f"a readable image file ({exc})") from exc
     image = np.asarray(image)
