@@ -12,12 +12,31 @@ from soilbin.geometry.shanks import (
     measure_rake_angle,
 )
 
+_LAZY = {  # these pull in scikit-image or matplotlib, so load them only when asked for
+    "draw_synthetic_claw": "soilbin.geometry.images",
+    "extract_claw_profile": "soilbin.geometry.profile",
+    "write_profile_outputs": "soilbin.geometry.profile",
+    "plot_shank_side_profiles": "soilbin.geometry.figures",
+}
+
 __all__ = [
     "build_bioinspired_shank",
     "build_conventional_shank",
     "build_share",
     "describe_tool_mesh",
+    "draw_synthetic_claw",
+    "extract_claw_profile",
     "load_tool_mesh",
     "measure_rake_angle",
+    "plot_shank_side_profiles",
     "save_tool_mesh",
+    "write_profile_outputs",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'soilbin.geometry' has no attribute {name!r}")
