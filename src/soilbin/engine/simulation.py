@@ -108,7 +108,7 @@ class Simulation:
         self.options = options or ContactOptions()
         self.tables = materials.pair_arrays()
         self.gravity = np.asarray(gravity, float)
-        self.threads = int(threads or numba.config.NUMBA_NUM_THREADS)
+        self.threads = int(numba.config.NUMBA_NUM_THREADS if threads is None else threads)
         if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
             raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
         n_mat = len(materials.materials)

@@ -1,0 +1,184 @@
+"""Whole-engine checks: energy, static equilibrium, mesh force bookkeeping, history across
+rebuilds, determinism, capacity, restart."""
+
+import copy
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial import cKDTree
+
+from soilbin.engine import Particles
+from soilbin.engine.factory import fill_box
+from soilbin.engine.geometry_contacts import GeometryContacts
+from soilbin.engine.neighbors import NeighborList
+from soilbin.engine.simulation import Simulation
+from soilbin.engine.walls import Motion, TriangleMesh, box_walls
+from soilbin.errors import CapacityError
+from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
+from soilbin.materials import paper_loam
+
+
+def _potential_energy(sim, yield_strength, lo, hi):
+    p = sim.particles
+    x, r = p.position, p.radius
+    pairs = cKDTree(x).query_pairs(2 * r.max(), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    delta = r[i] + r[j] - np.linalg.norm(x[j] - x[i], axis=1)
+    on = delta > 0
+    r_star = r[i] * r[j] / (r[i] + r[j])
+    pe = np.sum(0.5 * 5 * r_star[on] * yield_strength * delta[on] ** 2)
+    for axis in range(3):
+        for gap in (x[:, axis] - lo[axis], hi[axis] - x[:, axis]):
+            d = r - gap
+            pe += np.sum(0.5 * 5 * r[d > 0] * yield_strength * d[d > 0] ** 2)
+    return pe
+
+
+def test_energy_drift_elastic_frictionless_cohesionless(table_factory, rng):
+    lo, hi = np.zeros(3), np.full(3, 0.06)
+    p = fill_box(lo, hi, 0.008, 2000.0, spacing_factor=1.6, seed=3)
+    p.velocity[:] = rng.normal(0, 0.05, p.velocity.shape)
+    table = table_factory(e=1.0, mu=0.0, mu_r=0.0, k=0.0, damping=0.0)
+    # Verlet's energy error is O((ω Δt)²) inside each contact: 200 steps per contact period
+    sim = Simulation(p, table, box_walls(lo, hi, 1, open_top=False), gravity=(0, 0, 0),
+                     threads=1, steps_per_contact_period=200)  # fmt: skip
+    y = table.materials[0].yield_strength
+    e0 = sim.kinetic_energy() + _potential_energy(sim, y, lo, hi)
+    for _ in range(10_000):
+        sim.step()
+    e1 = sim.kinetic_energy() + _potential_energy(sim, y, lo, hi)
+    assert sim.neighbors.builds > 5  # the list was rebuilt along the way
+    assert abs(e1 - e0) / e0 < 1e-4
+
+
+@pytest.fixture(scope="module")
+def settled_bed():
+    """A small cohesive bed of the paper's soil, settled in a frictionless-walled box."""
+    from soilbin.materials import Interaction, MaterialTable
+
+    base = paper_loam()
+    table = MaterialTable(
+        base.materials,
+        {("soil", "soil"): base.interaction("soil", "soil"),
+         ("soil", "steel"): Interaction(0.3, 0.0, 0.0, 0.0)},
+    )  # fmt: skip
+    lo, hi = (0.0, 0.0, 0.0), (0.08, 0.08, 0.12)
+    p = fill_box(lo, hi, 0.008, 2000.0, seed=7)
+    sim = Simulation(p, table, box_walls(lo, hi, 1), threads=1)
+    sim.run(0.5, progress=False)
+    return sim
+
+
+def test_settled_bed_rests_its_weight_on_the_floor(settled_bed):
+    sim = settled_bed
+    weight = float(sim.p["mass"].sum() * 9.81)
+    # HSCM reloading below the K1 line is elastic, so a bed rings for a long time: average
+    # over 0.2 s, many periods (the momentum left, ~KE-sized, is < 0.5 % of W·T)
+    series = sim.forces.as_arrays()
+    window = series["time"] > sim.time - 0.2
+    floor = series["bin-floor"][window, 2].mean()
+    assert -floor == pytest.approx(weight, rel=0.01)
+
+
+def test_force_on_a_pressed_plate_is_the_sum_of_its_particle_contact_forces(settled_bed):
+    sim = copy.deepcopy(settled_bed)
+    top = float((sim.p["position"][:, 2] + sim.p["radius"]).max())
+    plate = trimesh.creation.box((0.05, 0.05, 0.01))
+    plate.apply_translation((0.04, 0.04, top + 0.005))
+    mesh = TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0, 0, -0.05)))
+    walls = [g for g in sim.geometry.geometries]
+    pressed = Simulation(sim.particles, sim.materials, [*walls, mesh], threads=1)
+    pressed.run(0.15, progress=False)
+    g = pressed.geometry.index["plate"]
+    assert pressed.geometry.last[g, 6] > 5  # several particles under the plate
+    # recompute the same step's plate contacts alone and sum the forces on the particles
+    alone = GeometryContacts([mesh])
+    alone.load_arrays(copy.deepcopy(pressed.geometry.arrays()))
+    alone.last = np.zeros((1, 7))
+    both = copy.deepcopy(pressed)
+    p = {k: v.copy() for k, v in pressed.p.items()}
+    for key in ("force", "torque", "rolling"):
+        p[key][:] = 0.0
+        both.p[key][:] = 0.0
+    on_plate = both.geometry.add_forces(both.p, both.time, both.dt, both.tables, both.options, 1)
+    alone.add_forces(p, pressed.time, pressed.dt, pressed.tables, pressed.options, 1)
+    assert on_plate[g, 2] > 0.0  # pushed up by the bed
+    np.testing.assert_allclose(-p["force"].sum(axis=0), on_plate[g, :3], rtol=1e-12, atol=1e-15)
+
+
+def test_history_follows_its_pair_across_a_rebuild_and_flips_with_its_orientation():
+    far = [-0.005, 0.2, 0.0]  # sets the grid origin so the pair sits in two cells
+    x = np.array([[0.0, 0, 0], [0.0079, 0, 0], far])
+    radius = np.full(3, 0.004)
+    nl = NeighborList(capacity=4, skin=0.001)
+    order = nl.rebuild(x, radius, np.full(3, -1))
+    assert order.tolist() == [0, 1, 2] and nl.count.tolist() == [1, 0, 0]
+    nl.delta0[0, 0] = 7e-5
+    nl.spring[0, 0] = [1e-6, 2e-6, 3e-6]
+    # the pair swaps sides: particle 1 is now left of particle 0
+    swapped = np.array([[0.0079, 0, 0], [0.0, 0, 0], far])
+    order = nl.rebuild(swapped, radius, np.arange(3))
+    assert order.tolist() == [1, 0, 2]
+    assert nl.delta0[0, 0] == 7e-5
+    np.testing.assert_array_equal(nl.spring[0, 0], [-1e-6, -2e-6, -3e-6])
+
+
+def test_rebuilding_every_step_gives_the_same_trajectory(settled_bed):
+    base = copy.deepcopy(settled_bed)
+    other = copy.deepcopy(settled_bed)
+    for sim in (base, other):
+        sim.p["velocity"][:, 0] += 0.01  # shear the bed against the walls
+    for _ in range(300):
+        base.step()
+        other._rebuild(np.arange(other.n, dtype=np.int64))
+        other.step()
+    a = base.p["position"][np.argsort(base.p["ids"])]
+    b = other.p["position"][np.argsort(other.p["ids"])]
+    np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def _small_run(threads):
+    lo, hi = (0.0, 0.0, 0.0), (0.05, 0.05, 0.08)
+    p = fill_box(lo, hi, 0.008, 2000.0, seed=11)
+    sim = Simulation(p, paper_loam(), box_walls(lo, hi, 1), threads=threads)
+    sim.run(0.05, progress=False)
+    return sim
+
+
+def test_seeded_runs_are_bitwise_identical_whatever_the_threads():
+    a, b, c = _small_run(1), _small_run(1), _small_run(2)
+    np.testing.assert_array_equal(a.p["position"], b.p["position"])
+    np.testing.assert_array_equal(a.p["position"], c.p["position"])
+    np.testing.assert_array_equal(
+        a.forces.as_arrays()["bin-floor"], c.forces.as_arrays()["bin-floor"]
+    )
+
+
+def test_neighbour_capacity_overflow_raises_naming_the_capacity():
+    g = np.arange(4) * 0.0079
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    p = Particles.from_spheres(x, 0.004, 2000.0)
+    with pytest.raises(CapacityError, match="capacity 2"):
+        Simulation(p, paper_loam(), gravity=(0, 0, 0), neighbor_capacity=2, threads=1)
+
+
+def test_restart_from_a_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
+    lo, hi = (0.0, 0.0, 0.0), (0.05, 0.05, 0.08)
+    p = fill_box(lo, hi, 0.008, 2000.0, seed=5)
+
+    def scene():
+        return Simulation(p.take(np.arange(len(p))), paper_loam(), box_walls(lo, hi, 1), threads=1)
+
+    whole = scene()
+    whole.run(0.04, progress=False)
+    first = scene()
+    first.run(0.02, progress=False)
+    save_checkpoint(tmp_path / "state.h5", first.state_arrays(), first.state_meta())
+    arrays, meta = load_checkpoint(tmp_path / "state.h5")
+    second = scene()
+    second.load_state(arrays, meta)
+    second.run(0.04 - second.time, progress=False)
+    assert second.steps == whole.steps
+    np.testing.assert_array_equal(second.p["position"], whole.p["position"])
+    np.testing.assert_array_equal(second.p["angular_velocity"], whole.p["angular_velocity"])
