@@ -1,15 +1,23 @@
 """Particle generation: fill a box or a vertical cylinder with a size distribution, no overlaps.
 
-Particles are placed on a jittered simple-cubic lattice whose spacing exceeds the largest
-diameter, so no two spheres overlap whatever the jitter; the result is a loose fill (solid
-fraction ≈ 0.40–0.45) that gravity then settles. Radii follow a size factor on the nominal
-diameter: uniform, or normal (σ = 0.025) truncated to the range (default 0.95–1.05, the
-paper's 7.6–8.4 mm for 8 mm particles).
+Two placements:
+
+- ``random`` (default, like EDEM's fill section): random sequential addition — random
+  positions accepted only where they overlap no sphere already placed, found through a cell
+  grid — up to a target solid fraction of the room the centres have (default 0.3; the method
+  jams near 0.38);
+- ``lattice``: a jittered simple-cubic lattice whose spacing exceeds the largest diameter.
+  Beware that a lattice falling as a block lands as a stack of columns (coordination ≈ 2)
+  that cohesion and rolling friction then hold up: use it for ordered test packings.
+
+Radii follow a size factor on the nominal diameter: uniform, or normal (σ = 0.025) truncated
+to the range (default 0.95–1.05, the paper's 7.6–8.4 mm for 8 mm particles).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.stats import truncnorm
 
 from soilbin.engine.state import Particles
@@ -54,6 +62,72 @@ def _jittered_lattice(lo, hi, spacing, d_max, rng):
     return grid + rng.uniform(-0.5 * gap, 0.5 * gap, grid.shape)
 
 
+@njit(cache=True)
+def _random_sequential_addition(lo, hi, radii, seed, max_attempts):
+    np.random.seed(seed)
+    n = radii.shape[0]
+    r_max = radii.max()
+    cell = 2.0 * r_max
+    dims = np.empty(3, np.int64)
+    for k in range(3):
+        dims[k] = max(int((hi[k] - lo[k]) / cell), 1)
+    head = -np.ones(dims[0] * dims[1] * dims[2], np.int64)
+    nxt = -np.ones(n, np.int64)
+    pos = np.empty((n, 3))
+    placed = 0
+    attempts = 0
+    while placed < n and attempts < max_attempts:
+        attempts += 1
+        r = radii[placed]
+        p = np.empty(3)
+        c = np.empty(3, np.int64)
+        for k in range(3):
+            p[k] = lo[k] + r + np.random.random() * (hi[k] - lo[k] - 2.0 * r)
+            c[k] = min(int((p[k] - lo[k]) / cell), dims[k] - 1)
+        ok = True
+        for a in range(max(c[0] - 1, 0), min(c[0] + 2, dims[0])):
+            for b in range(max(c[1] - 1, 0), min(c[1] + 2, dims[1])):
+                for d in range(max(c[2] - 1, 0), min(c[2] + 2, dims[2])):
+                    q = head[(a * dims[1] + b) * dims[2] + d]
+                    while q >= 0 and ok:
+                        dx = pos[q, 0] - p[0]
+                        dy = pos[q, 1] - p[1]
+                        dz = pos[q, 2] - p[2]
+                        s = radii[q] + r
+                        if dx * dx + dy * dy + dz * dz < s * s:
+                            ok = False
+                        q = nxt[q]
+        if ok:
+            pos[placed] = p
+            key = (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+            nxt[placed] = head[key]
+            head[key] = placed
+            placed += 1
+    return pos[:placed]
+
+
+def random_fill(lo, hi, radii, seed=0) -> np.ndarray:
+    """Positions (m) for spheres of *radii* placed at random in the box, without overlaps.
+
+    Raises :class:`InputError` when they do not fit (random sequential addition jams near a
+    solid fraction of 0.38).
+
+    Examples
+    --------
+    >>> x = random_fill([0, 0, 0], [0.1, 0.1, 0.1], np.full(500, 0.004), seed=2)
+    >>> x.shape
+    (500, 3)
+    """
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    radii = np.ascontiguousarray(radii, dtype=float)
+    pos = _random_sequential_addition(lo, hi, radii, int(seed), 200 * len(radii) + 1000)
+    if len(pos) < len(radii):
+        fraction = (4 / 3 * np.pi * radii**3).sum() / np.prod(hi - lo)
+        raise InputError("solid_fraction", round(float(fraction), 3), "<= 0.38 for a random fill")
+    return pos
+
+
 def fill_box(
     lo,
     hi,
@@ -65,6 +139,8 @@ def fill_box(
     spacing_factor=1.1,
     count=None,
     seed=0,
+    method="lattice",
+    solid_fraction=0.3,
 ) -> Particles:
     """Fill the box ``lo``–``hi`` (m) with spheres of nominal *diameter* (m), without overlaps.
 
@@ -82,6 +158,10 @@ def fill_box(
         Keep only the lowest *count* sites (fill from the bottom); default: the whole box.
     seed : int
         Seed of the jitter and the sizes.
+    method : {"lattice", "random"}
+        Placement (module docstring).
+    solid_fraction : float
+        Target solid fraction of the ``random`` method.
 
     Examples
     --------
@@ -93,6 +173,17 @@ def fill_box(
         raise InputError("diameter", diameter, "> 0")
     if not spacing_factor >= 1.0:
         raise InputError("spacing_factor", spacing_factor, ">= 1")
+    if method == "random":
+        lo_, hi_ = np.asarray(lo, float), np.asarray(hi, float)
+        mean_volume = np.pi / 6 * diameter**3 * np.mean(np.asarray(size_range) ** 3)
+        free = np.clip(hi_ - lo_ - diameter * size_range[1], 0.0, None)  # centres' room
+        n = int(solid_fraction * np.prod(free) / mean_volume)
+        radii = 0.5 * diameter * size_factors(n, distribution, size_range, seed + 1)
+        radii = np.sort(radii)[::-1]  # large first: random addition packs them more easily
+        return Particles.from_spheres(random_fill(lo_, hi_, radii, seed), radii, density,
+                                      material)  # fmt: skip
+    if method != "lattice":
+        raise InputError("method", method, "'lattice' or 'random'")
     rng = np.random.default_rng(seed)
     d_max = diameter * size_range[1]
     sites = _jittered_lattice(lo, hi, spacing_factor * d_max, d_max, rng)

@@ -1,0 +1,195 @@
+"""Scenario files (TOML) validated into typed models; SI units in every field.
+
+A scenario has the tables ``[soil]`` (contact parameters), ``[bed]`` (bin size, particles and
+the preparation protocol), ``[tool]`` (which shank, depth, speed, rake angle), ``[run]``
+(engine settings and outputs) and ``[analysis]`` (zones and thresholds). Every field has a
+default, so ``soilbin run`` works on a scenario that names only what differs. Bad values raise
+:class:`~soilbin.errors.InputError` naming the dotted field.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from soilbin.errors import InputError
+from soilbin.materials import Interaction, Material, MaterialTable
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SoilConfig(_Model):
+    """Soil particle material and its interactions (defaults: the paper's Table 3)."""
+
+    particle_density: float = Field(2000.0, gt=0, description="kg/m³")
+    shear_modulus: float = Field(1.0e6, gt=0, description="Pa")
+    poisson_ratio: float = Field(0.4, ge=0, lt=0.5)
+    yield_strength: float = Field(46574.0, gt=0, description="Pa")
+    restitution: float = Field(0.208, gt=0, le=1)
+    static_friction: float = Field(0.6, ge=0)
+    rolling_friction: float = Field(0.29, ge=0)
+    cohesion_energy_density: float = Field(11862.0, ge=0, description="J/m³")
+    tool_restitution: float = Field(0.3, gt=0, le=1)
+    tool_static_friction: float = Field(0.71, ge=0)
+    tool_rolling_friction: float = Field(0.216, ge=0)
+    adhesion_energy_density: float = Field(11489.0, ge=0, description="J/m³")
+    damping_factor: float = Field(0.05, ge=0)
+    stiffness_factor: float = Field(0.95, gt=0)
+    cohesion_version: Literal["V1", "V2"] = "V2"
+
+    def material_table(self) -> MaterialTable:
+        """Materials ``soil`` (0) and ``steel`` (1) with both interactions."""
+        soil = Material("soil", self.particle_density, self.shear_modulus, self.poisson_ratio,
+                        self.yield_strength)  # fmt: skip
+        steel = Material("steel", 7865.0, 7.9e10, 0.3, 3.8e8)
+        return MaterialTable(
+            [soil, steel],
+            {
+                ("soil", "soil"): Interaction(
+                    self.restitution, self.static_friction, self.rolling_friction,
+                    self.cohesion_energy_density, self.stiffness_factor, self.damping_factor,
+                ),
+                ("soil", "steel"): Interaction(
+                    self.tool_restitution, self.tool_static_friction, self.tool_rolling_friction,
+                    self.adhesion_energy_density, self.stiffness_factor, self.damping_factor,
+                ),
+            },
+        )  # fmt: skip
+
+
+class BedConfig(_Model):
+    """The soil bin and how its bed is prepared.
+
+    The bed spans x ∈ [0, length], y ∈ [−width/2, width/2], z ∈ [−depth, 0] once prepared.
+    Protocols: ``tall-fill`` (the paper's: fill ``fill_height``, settle, trim to ``depth``,
+    relax), ``surcharge`` (fill ``surcharge_fill_height``, settle, press a plate with
+    ``surcharge_stress``, lift it, trim, relax) and ``direct`` (fill to about the depth, settle,
+    trim, relax; looser, for quick tests).
+    """
+
+    length: float = Field(2.0, gt=0, description="m")
+    width: float = Field(0.8, gt=0, description="m")
+    depth: float = Field(0.25, gt=0, description="m, after trimming")
+    particle_diameter: float = Field(0.008, gt=0, description="m, nominal")
+    size_distribution: Literal["uniform", "normal"] = "normal"
+    size_min: float = Field(0.95, gt=0)
+    size_max: float = Field(1.05, gt=0)
+    protocol: Literal["tall-fill", "surcharge", "direct"] = "tall-fill"
+    fill_height: float = Field(0.9, gt=0, description="m, tall-fill protocol")
+    surcharge_fill_height: float = Field(0.6, gt=0, description="m")
+    surcharge_stress: float = Field(3750.0, ge=0, description="Pa")
+    settle_max_time: float = Field(3.0, gt=0, description="s")
+    relax_time: float = Field(0.2, ge=0, description="s")
+    seed: int = 1
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.size_min > self.size_max:
+            raise InputError("bed.size_min", self.size_min, f"<= bed.size_max ({self.size_max})")
+        if self.protocol == "tall-fill" and self.fill_height <= self.depth:
+            raise InputError("bed.fill_height", self.fill_height, f"> bed.depth ({self.depth} m)")
+        return self
+
+
+class ToolConfig(_Model):
+    """The tool and its operating point."""
+
+    kind: Literal["bioinspired", "conventional", "mesh"] = "bioinspired"
+    mesh_file: str | None = Field(None, description="STL/OBJ/PLY, with kind = 'mesh'")
+    mesh_units: Literal["m", "mm", "cm", "in"] = "m"
+    profile: str | None = Field(None, description="profile.json for the bioinspired shank")
+    rake_angle_deg: float = Field(35.0, gt=0, lt=90)
+    depth: float = Field(0.224, gt=0, description="m, share tip below the surface")
+    speed: float = Field(1.34, gt=0, description="m/s, along +x")
+    scale: float = Field(1.0, gt=0, description="geometric scale of the built shank")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.kind == "mesh" and not self.mesh_file:
+            raise InputError("tool.mesh_file", None, "a mesh file path when tool.kind = 'mesh'")
+        return self
+
+
+class RunConfig(_Model):
+    """Engine settings and outputs of a run."""
+
+    dt: float | None = Field(None, gt=0, description="s; default from the contact periods")
+    threads: int | None = Field(None, ge=1)
+    start_clearance: float = Field(0.05, ge=0, description="m between tool and bed at start")
+    snapshot_interval: float = Field(0.1, gt=0, description="s")
+    paraview: bool = True
+    checkpoint_interval: float = Field(0.25, gt=0, description="s of simulated time")
+
+
+class AnalysisConfig(_Model):
+    """Where and how the pass is measured (x measured from the bed's start)."""
+
+    zone_start: float | None = Field(None, description="m; default: the middle of the bed")
+    zone_length: float = Field(0.6, gt=0, description="m, the lattice cells' length")
+    draft_start: float | None = Field(None, description="m of tool travel; default: automatic")
+    draft_end: float | None = Field(None, description="m")
+    gradient_threshold: float | None = Field(None, gt=0)
+    layer_depth: float = Field(0.075, gt=0, description="m per disturbance layer")
+
+
+class Scenario(_Model):
+    """A whole soil-bin run."""
+
+    name: str = "run"
+    soil: SoilConfig = SoilConfig()
+    bed: BedConfig = BedConfig()
+    tool: ToolConfig = ToolConfig()
+    run: RunConfig = RunConfig()
+    analysis: AnalysisConfig = AnalysisConfig()
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.tool.depth > self.bed.depth:
+            raise InputError("tool.depth", self.tool.depth, f"<= bed.depth ({self.bed.depth} m)")
+        return self
+
+
+def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
+    """Validate a scenario dict; raise :class:`InputError` naming the first bad field.
+
+    Examples
+    --------
+    >>> parse_scenario({"tool": {"depth": 0.1}}).tool.depth
+    0.1
+    >>> parse_scenario({"tool": {"rake_angle_deg": 95}})
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: tool.rake_angle_deg = 95 is not allowed: must be less than 90
+    """
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        original = err.get("ctx", {}).get("error")
+        if isinstance(original, InputError):
+            raise InputError(original.field, original.value, original.allowed) from None
+        field = ".".join(str(p) for p in err["loc"]) or source
+        value = err.get("input")
+        if isinstance(value, dict):
+            value = "{...}"
+        allowed = err["msg"].removeprefix("Input should be ")
+        if err["type"] == "extra_forbidden":
+            allowed = "a known field (not an extra one)"
+        raise InputError(field, value, allowed) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("scenario", str(path), "an existing TOML file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("scenario", str(path), f"valid TOML ({exc})") from None
+    return parse_scenario(data, str(path))
