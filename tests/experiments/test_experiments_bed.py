@@ -55,5 +55,5 @@ def test_surcharge_compacts_the_bed_more_than_no_surcharge(direct_bed):
 
 def test_a_fill_too_low_to_reach_the_depth_is_refused():
     cfg = BedConfig(protocol="tall-fill", fill_height=0.07, **SMALL)
-    with pytest.raises(InputError, match="bed.fill_height"):
+    with pytest.raises(InputError, match=r"bed\.fill_height"):
         prepare_bed(cfg, SoilConfig(), threads=1, progress=False)

@@ -134,10 +134,10 @@ class _ServoMotion(Motion):
     """Motion whose velocity a controller sets every step (the plate's position is moved by
     the controller itself, so the displacement here stays zero)."""
 
-    def displacement(self, t):  # noqa: D102 - see class docstring
+    def displacement(self, t):
         return np.zeros(3)
 
-    def velocity_at(self, t):  # noqa: D102
+    def velocity_at(self, t):
         return np.asarray(self.velocity, float)
 
 
@@ -184,8 +184,9 @@ def prepare_bed(
     if settled_height < bed.depth + 0.5 * bed.particle_diameter:
         field = {"tall-fill": "bed.fill_height", "surcharge": "bed.surcharge_fill_height",
                  "direct": "bed.protocol"}[bed.protocol]  # fmt: skip
-        raise InputError(field, fill_top, f"tall enough that the settled bed ({settled_height:.3f}"
-                         f" m) stands above bed.depth ({bed.depth} m) + half a particle")  # fmt: skip
+        allowed = (f"tall enough that the settled bed ({settled_height:.3f} m) stands above "
+                   f"bed.depth ({bed.depth} m) + half a particle")  # fmt: skip
+        raise InputError(field, fill_top, allowed)
     if plate is not None:
         top = float((sim.p["position"][:, 2] + sim.p["radius"]).max())
         plate.point = (0.0, 0.0, top + 0.25 * bed.particle_diameter)

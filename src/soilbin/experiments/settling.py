@@ -8,6 +8,7 @@ once the count has risen by less than ``tolerance`` (relative) over each of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 from soilbin.errors import InputError
 
@@ -69,7 +70,7 @@ def settle(
         if s.time - start < min_time or len(counts) <= patience:
             return False
         recent = counts[-patience - 1 :]
-        return all(b - a <= tolerance * max(a, 1) for a, b in zip(recent, recent[1:], strict=False))
+        return all(b - a <= tolerance * max(a, 1) for a, b in pairwise(recent))
 
     met = sim.run_until(check, max_time, check_interval=check_interval, progress=progress,
                         label=label)  # fmt: skip
