@@ -64,7 +64,7 @@ def _jittered_lattice(lo, hi, spacing, d_max, rng):
 
 @njit(cache=True)
 def _random_sequential_addition(lo, hi, radii, seed, max_attempts):
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 - nopython mode seeds its own per-thread state
     n = radii.shape[0]
     r_max = radii.max()
     cell = 2.0 * r_max
@@ -82,7 +82,7 @@ def _random_sequential_addition(lo, hi, radii, seed, max_attempts):
         p = np.empty(3)
         c = np.empty(3, np.int64)
         for k in range(3):
-            p[k] = lo[k] + r + np.random.random() * (hi[k] - lo[k] - 2.0 * r)
+            p[k] = lo[k] + r + np.random.random() * (hi[k] - lo[k] - 2.0 * r)  # noqa: NPY002
             c[k] = min(int((p[k] - lo[k]) / cell), dims[k] - 1)
         ok = True
         for a in range(max(c[0] - 1, 0), min(c[0] + 2, dims[0])):

@@ -31,8 +31,8 @@ from soilbin.engine import ContactOptions, Particles
 from soilbin.engine.factory import fill_box
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import Motion, Plane, box_walls
-from soilbin.experiments.settling import SettlingReport, settle
 from soilbin.errors import InputError
+from soilbin.experiments.settling import SettlingReport, settle
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
 
 STEEL = 1  # material index of the bin walls and tools in SoilConfig.material_table()
