@@ -1,0 +1,454 @@
+"""The whole calibration by virtual tests (seed sections 2.3 and 3.1), resumable.
+
+Order, as in the paper:
+
+1. **Friction from the pile height.** The lifting-cylinder test
+   (:mod:`soilbin.experiments.repose`) is run while *one* friction coefficient (``search``:
+   ``rolling_friction`` by default, or ``static_friction``) varies in ``[low, high]`` and the
+   other stays at its ``[soil]`` value. The pile height rises with either coefficient, so the
+   search is a bracketing root search on ``height − target``: both ends first (in parallel),
+   then Illinois regula falsi until the height is within ``tolerance`` or
+   ``max_evaluations`` runs are spent. A target outside the bracket returns the nearer end
+   with ``target_met`` false. One coefficient is searched because the pile height alone cannot
+   separate the two: a grid over both finds a line of equally good pairs, not a point.
+2. **Yield strength, cohesion and restitution from the bulk density.** A face-centred CCD
+   (:func:`~soilbin.calibration.doe.face_centred_ccd`) of packing tests
+   (:mod:`soilbin.experiments.packing`) over the configured factor ranges, run in parallel
+   (a :class:`~concurrent.futures.ProcessPoolExecutor` of spawned workers, each with
+   ``NUMBA_NUM_THREADS=1``); every run gets its own fill seed (``seed + std_order``) so the
+   centre replicates measure the packing scatter (the pure error). The quadratic response
+   surface is fitted and reduced hierarchically at ``reduce_alpha``
+   (:func:`~soilbin.calibration.rsm.fit_response_surface`), optimised to the measured bulk
+   density (:func:`~soilbin.calibration.rsm.optimize_to_target`, nearest the design centre),
+   and a confirmation packing test at the optimum gives the error.
+
+Resume: every virtual test writes its own small JSON file in the output folder
+(``points/packing_<std_order>.json``, ``repose/<name>_<value>.json``, ``confirmation.json``)
+holding the parameters it ran with; a later run with the same parameters reads it instead of
+running again. The outputs are ``design.csv``, ``calibration.json``, ``report.html`` and
+``figures/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Literal
+
+import pandas as pd
+from pydantic import Field, field_validator, model_validator
+
+from soilbin.calibration.doe import face_centred_ccd
+from soilbin.calibration.rsm import fit_response_surface, optimize_to_target
+from soilbin.config import SoilConfig
+from soilbin.errors import InputError
+from soilbin.experiments.packing import PackingTestConfig
+from soilbin.experiments.repose import ReposeTestConfig, _Model, load_model_file, plain_json
+
+RESPONSE = "bulk_density"
+
+
+class PackingCalibration(_Model):
+    """The CCD of packing tests and its target.
+
+    ``factors`` maps :class:`~soilbin.config.SoilConfig` field names to ``[low, high]``.
+    """
+
+    target_bulk_density: float = Field(1516.0, gt=0, description="kg/m³, measured")
+    factors: dict[str, tuple[float, float]] = Field(
+        default_factory=lambda: {
+            "yield_strength": (30000.0, 60000.0),
+            "cohesion_energy_density": (6000.0, 12000.0),
+            "restitution": (0.2, 0.6),
+        }
+    )
+    center_points: int = Field(5, ge=1)
+    reduce_alpha: float = Field(0.05, gt=0, lt=1)
+    test: PackingTestConfig = PackingTestConfig()
+
+    @field_validator("factors")
+    @classmethod
+    def _known_factors(cls, factors):
+        if len(factors) < 2:
+            raise InputError("packing.factors", list(factors), "at least two factors")
+        numeric = [n for n, f in SoilConfig.model_fields.items() if f.annotation is float]
+        for name, (low, high) in factors.items():
+            if name not in numeric:
+                raise InputError("packing.factors", name, f"a numeric [soil] field: {numeric}")
+            if not low < high:
+                raise InputError(f"packing.factors.{name}", [low, high], "[LOW, HIGH], LOW < HIGH")
+        return factors
+
+
+class ReposeCalibration(_Model):
+    """The friction search on the lifting-cylinder pile height."""
+
+    target_pile_height: float = Field(0.055, gt=0, description="m, measured")
+    search: Literal["rolling_friction", "static_friction"] = "rolling_friction"
+    low: float = Field(0.05, ge=0)
+    high: float = Field(0.6, gt=0)
+    tolerance: float = Field(0.002, gt=0, description="m")
+    max_evaluations: int = Field(6, ge=2)
+    test: ReposeTestConfig = ReposeTestConfig()
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not self.low < self.high:
+            raise InputError("repose.low", self.low, f"< repose.high ({self.high})")
+        return self
+
+
+class CalibrationConfig(_Model):
+    """A calibration: the base soil, the friction search (optional) and the packing CCD."""
+
+    name: str = "calibration"
+    workers: int | None = Field(None, ge=1, description="processes; default: all cores")
+    soil: SoilConfig = SoilConfig()
+    repose: ReposeCalibration | None = ReposeCalibration()
+    packing: PackingCalibration = PackingCalibration()
+
+    @model_validator(mode="after")
+    def _check(self):
+        for name, (low, high) in self.packing.factors.items():
+            for value in (low, high):
+                _soil_with(self.soil, {name: value}, f"packing.factors.{name}")
+        return self
+
+
+def load_calibration_config(path: str | Path) -> CalibrationConfig:
+    """Read and validate a calibration TOML file.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "c.toml"
+    >>> text = "[packing.factors]\\nrestitution = [0.2, 0.6]\\nyield_strength = [3e4, 6e4]\\n"
+    >>> _ = path.write_text(text)
+    >>> sorted(load_calibration_config(path).packing.factors)
+    ['restitution', 'yield_strength']
+    """
+    return load_model_file(CalibrationConfig, path)
+
+
+def _soil_with(soil: SoilConfig, update: dict, field: str = "soil") -> SoilConfig:
+    try:
+        return SoilConfig.model_validate({**soil.model_dump(), **update})
+    except Exception as exc:  # pydantic's ValidationError: name the factor that broke it
+        raise InputError(field, update, f"valid [soil] values ({exc.errors()[0]['msg']})") from None
+
+
+# --------------------------------------------------------------------------- workers
+def _packing_job(test: dict, soil: dict) -> dict:
+    from soilbin.experiments.packing import run_packing_test
+
+    result = run_packing_test(PackingTestConfig(**test), SoilConfig(**soil), 1, False)
+    return result.to_dict()
+
+
+def _repose_job(test: dict, soil: dict) -> dict:
+    from soilbin.experiments.repose import run_lifting_cylinder
+
+    _, result = run_lifting_cylinder(ReposeTestConfig(**test), SoilConfig(**soil), 1, False)
+    return result.to_dict()
+
+
+@contextmanager
+def _one_thread_env():
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("NUMBA_NUM_THREADS", None)
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = before
+
+
+def _write_json(path: Path, document: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(plain_json(document), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _stored(path: Path, key: dict) -> dict | None:
+    """The stored result at *path* when it was made with the parameters *key*."""
+    if not path.is_file():
+        return None
+    try:
+        document = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    return document["result"] if document.get("key") == plain_json(key) else None
+
+
+def run_cached_jobs(
+    jobs: Sequence[tuple[Path, Callable, dict, dict]], workers: int
+) -> tuple[list[dict], int]:
+    """Run ``(path, function, test, soil)`` jobs not already stored; return every result (in
+    order) and how many ran.
+
+    Each job's result is written to its *path* with its parameters as it completes, so an
+    interrupted calibration resumes from the finished ones. With ``workers > 1`` the jobs run
+    in spawned processes with ``NUMBA_NUM_THREADS=1``.
+    """
+    results: list[dict | None] = []
+    todo = []
+    for k, (path, fn, test, soil) in enumerate(jobs):
+        key = {"test": test, "soil": soil}
+        stored = _stored(path, key)
+        results.append(stored)
+        if stored is None:
+            todo.append((k, path, fn, test, soil, key))
+    if workers <= 1 or len(todo) <= 1:
+        for k, path, fn, test, soil, key in todo:
+            results[k] = fn(test, soil)
+            _write_json(path, {"key": key, "result": results[k]})
+    elif todo:
+        with (
+            _one_thread_env(),
+            ProcessPoolExecutor(
+                max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
+            ) as pool,
+        ):
+            futures = {pool.submit(fn, test, soil): (k, path, key)
+                       for k, path, fn, test, soil, key in todo}  # fmt: skip
+            for future in as_completed(futures):
+                k, path, key = futures[future]
+                results[k] = future.result()
+                _write_json(path, {"key": key, "result": results[k]})
+    return results, len(todo)
+
+
+# --------------------------------------------------------------------------- friction
+def search_friction(
+    config: ReposeCalibration, soil: SoilConfig, out_dir: Path, workers: int = 1
+) -> dict:
+    """Find the friction coefficient ``config.search`` whose pile height hits the target.
+
+    Returns
+    -------
+    dict
+        ``parameter``, ``value``, ``pile_height``, ``target``, ``error`` (m), ``target_met``,
+        ``evaluations`` (value, height per run, in the order run), ``runs`` (virtual tests
+        actually run now, not read back), ``method``.
+    """
+    name = config.search
+    test = config.test.model_dump()
+
+    def jobs_at(values):
+        return [(out_dir / "repose" / f"{name}_{v:.6g}.json", _repose_job, test,
+                 _soil_with(soil, {name: float(v)}, f"repose.{name}").model_dump())
+                for v in values]  # fmt: skip
+
+    evaluations: list[tuple[float, float]] = []
+    runs = 0
+
+    def evaluate(values):
+        nonlocal runs
+        results, ran = run_cached_jobs(jobs_at(values), workers)
+        runs += ran
+        heights = [r["pile"]["pile_height"] for r in results]
+        evaluations.extend(zip(map(float, values), heights, strict=True))
+        return heights
+
+    a, b = config.low, config.high
+    fa, fb = (h - config.target_pile_height for h in evaluate([a, b]))
+    side = 0
+    while len(evaluations) < config.max_evaluations and fa * fb < 0:
+        if min(abs(fa), abs(fb)) <= config.tolerance:
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        (fc,) = (h - config.target_pile_height for h in evaluate([c]))
+        if fc * fb > 0:  # Illinois: halve the stale end's weight when an end repeats
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    best_value, best_height = min(evaluations, key=lambda e: abs(e[1] - config.target_pile_height))
+    error = best_height - config.target_pile_height
+    other = "static_friction" if name == "rolling_friction" else "rolling_friction"
+    return {
+        "parameter": name,
+        "fixed": {other: getattr(soil, other)},
+        "value": best_value,
+        "pile_height": best_height,
+        "target": config.target_pile_height,
+        "error": error,
+        "target_met": bool(abs(error) <= config.tolerance),
+        "evaluations": [{"value": v, "pile_height": h} for v, h in evaluations],
+        "runs": runs,
+        "method": (
+            f"Illinois regula falsi on {name} in [{config.low}, {config.high}] with "
+            f"{other} fixed; stop at |error| <= {config.tolerance} m or "
+            f"{config.max_evaluations} runs"
+        ),
+    }
+
+
+# --------------------------------------------------------------------------- packing
+def run_packing_design(
+    config: PackingCalibration, soil: SoilConfig, out_dir: Path, workers: int = 1
+) -> tuple[pd.DataFrame, int]:
+    """Run (or read back) every packing test of the face-centred CCD; return the design with
+    the measured ``bulk_density``, ``solid_fraction``, ``coordination_number``,
+    ``mean_overlap_ratio``, ``settled`` and ``wall_time`` columns, and how many tests ran."""
+    design = face_centred_ccd(dict(config.factors), center_points=config.center_points)
+    jobs = []
+    for _, row in design.iterrows():
+        update = {name: float(row[name]) for name in config.factors}
+        test = config.test.model_copy(update={"seed": config.test.seed + int(row["std_order"])})
+        jobs.append((out_dir / "points" / f"packing_{int(row['std_order']):03d}.json",
+                     _packing_job, test.model_dump(),
+                     _soil_with(soil, update, "packing.factors").model_dump()))  # fmt: skip
+    results, ran = run_cached_jobs(jobs, workers)
+    for column in ("bulk_density", "solid_fraction", "coordination_number",
+                   "mean_overlap_ratio", "settled", "wall_time"):  # fmt: skip
+        design[column] = [r[column] for r in results]
+    return design, ran
+
+
+def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | None = None) -> dict:
+    """Run the whole calibration into *out_dir* (resuming what is stored there).
+
+    Parameters
+    ----------
+    config : CalibrationConfig
+    out_dir : str or Path
+        Output folder (created; existing virtual-test results with the same parameters are
+        reused).
+    workers : int, optional
+        Parallel processes (default: ``config.workers``, else all cores).
+
+    Returns
+    -------
+    dict
+        The content of ``calibration.json``: ``friction`` (or None), ``packing`` (surface,
+        optimum, confirmation), ``calibrated_soil``, ``runs`` (virtual tests run now) and
+        ``wall_time_s``.
+
+    Examples
+    --------
+    >>> cfg = load_calibration_config("examples/calibration/ci_small.toml")  # doctest: +SKIP
+    >>> calibrate(cfg, "cal_out")["packing"]["confirmation"]["error_percent"]  # doctest: +SKIP
+    """
+    start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    workers = int(workers or config.workers or os.cpu_count() or 1)
+    soil = config.soil
+    runs = 0
+    friction = None
+    if config.repose is not None:
+        friction = search_friction(config.repose, soil, out, workers)
+        runs += friction["runs"]
+        soil = _soil_with(soil, {friction["parameter"]: friction["value"]})
+
+    packing = config.packing
+    design, ran = run_packing_design(packing, soil, out, workers)
+    runs += ran
+    design.to_csv(out / "design.csv", index=False)
+    factors = list(packing.factors)
+    surface = fit_response_surface(design, RESPONSE, factors, reduce_alpha=packing.reduce_alpha)
+    optimum = optimize_to_target(surface, packing.target_bulk_density)
+    calibrated = _soil_with(soil, optimum["factors"])
+    (confirmed,), ran = run_cached_jobs(
+        [(out / "confirmation.json", _packing_job, packing.test.model_dump(),
+          calibrated.model_dump())], 1,
+    )  # fmt: skip
+    runs += ran
+    rho = confirmed["bulk_density"]
+    confirmation = {
+        "bulk_density": rho,
+        "predicted": optimum["predicted"],
+        "target": packing.target_bulk_density,
+        "error_percent": 100.0 * (rho - packing.target_bulk_density) / packing.target_bulk_density,
+        "prediction_error_percent": 100.0 * (rho - optimum["predicted"]) / optimum["predicted"],
+        "solid_fraction": confirmed["solid_fraction"],
+        "coordination_number": confirmed["coordination_number"],
+        "mean_overlap_ratio": confirmed["mean_overlap_ratio"],
+    }
+    document = {
+        "name": config.name,
+        "config": config.model_dump(),
+        "friction": friction,
+        "packing": {
+            "design": design.to_dict(orient="records"),
+            "surface": surface.to_dict(),
+            "optimum": optimum,
+            "confirmation": confirmation,
+            "protocol": packing.test.protocol,
+        },
+        "calibrated_soil": calibrated.model_dump(),
+        "runs": runs,
+        "workers": workers,
+        "wall_time_s": time.perf_counter() - start,
+    }
+    _write_json(out / "calibration.json", document)
+    write_calibration_report(document, surface, design, out)
+    return plain_json(document)
+
+
+def write_calibration_report(document: dict, surface, design: pd.DataFrame, out: Path) -> Path:
+    """Write ``report.html`` (and ``figures/contours.png``): the friction search, the design
+    with results, the ANOVA, the response-surface contours, the optimum and the confirmation."""
+    from soilbin.calibration.rsm_figures import plot_response_contours
+    from soilbin.report.html import HtmlReport
+
+    packing = document["packing"]
+    optimum, confirmation = packing["optimum"], packing["confirmation"]
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    report = HtmlReport(f"Calibration: {document['name']}")
+    report.add_paragraph(
+        f"Virtual tests run now: {document['runs']} (the others were read back from this "
+        f"folder); {document['workers']} workers; wall time {document['wall_time_s']:.1f} s. "
+        f"Bed protocol of the packing tests: {packing['protocol']} — the soil bin must prepare "
+        "its bed the same way for this calibration to hold."
+    )
+    friction = document["friction"]
+    if friction is not None:
+        report.add_heading("Friction from the lifting-cylinder pile height")
+        report.add_paragraph(
+            f"{friction['method']}. Best: {friction['parameter']} = {friction['value']:.4g}, "
+            f"pile height {1e3 * friction['pile_height']:.1f} mm against "
+            f"{1e3 * friction['target']:.1f} mm (error {1e3 * friction['error']:+.1f} mm; "
+            f"target met: {friction['target_met']})."
+        )
+        report.add_table(pd.DataFrame(friction["evaluations"]), "Evaluations, in run order.")
+    report.add_heading("Packing-density design (face-centred CCD)")
+    report.add_table(design, "Design with the measured packing in the control volume.")
+    report.add_heading("ANOVA of the reduced quadratic model")
+    anova = surface.anova.reset_index()
+    report.add_table(anova, f"Type II sums of squares; removed terms: "
+                     f"{', '.join(surface.removed_terms) or 'none'}.")  # fmt: skip
+    coefficients = pd.DataFrame({"term": list(surface.coefficients_coded),
+                                 "coded": list(surface.coefficients_coded.values()),
+                                 "actual": list(surface.coefficients_actual.values())})  # fmt: skip
+    report.add_table(coefficients, f"Coefficients. R² {surface.r2:.4f}, adjusted "
+                     f"{surface.adj_r2:.4f}, predicted {surface.pred_r2:.4f}, adequate "
+                     f"precision {surface.adeq_precision:.2f}, CV {surface.cv_percent:.2f} %.",
+                     float_format="{:.6g}")  # fmt: skip
+    figure = plot_response_contours(surface, out / "figures" / "contours.png",
+                                    hold=optimum["factors"], target=optimum["target"])  # fmt: skip
+    report.add_figure(figure, "Predicted bulk density (kg/m³); other factors held at the "
+                      "optimum; red: the target level.")  # fmt: skip
+    report.add_heading("Optimum and confirmation")
+    report.add_paragraph(f"Tie-break rule: {optimum['rule']}. Target met: "
+                         f"{optimum['target_met']}.")  # fmt: skip
+    rows = [{"quantity": k, "value": v} for k, v in optimum["factors"].items()]
+    rows += [{"quantity": f"confirmation {k}", "value": v} for k, v in confirmation.items()]
+    report.add_table(pd.DataFrame(rows), "Optimum (actual units) and the confirmation run.",
+                     float_format="{:.6g}")  # fmt: skip
+    return report.write(out / "report.html")

@@ -1,0 +1,219 @@
+"""The packing-density test: bulk density of a settled bed in a central control volume.
+
+The container is prepared exactly like the soil bin (:func:`~soilbin.experiments.bed.
+prepare_bed` with a :class:`~soilbin.config.BedConfig` of the container's size), so a
+calibration made here holds in the bin: protocol ``tall-fill`` by default (fill 0.9 m, settle
+until the contact count stops increasing, trim to the depth, relax), ``surcharge`` as the cheap
+equivalent. Because HSCM keeps the plastic overlap, the density is set by the overburden the
+bed settled under against the yield strength (CONTACT_MODELS.md §8), not by the particle size:
+coarse particles at the same fill height give about the same density, which is what makes
+small, fast packing tests meaningful.
+
+Walls: the control volume (:func:`~soilbin.experiments.bed.control_volume`) is the middle half
+of the container in x and y and stays three diameters clear of floor and surface. Wall-induced
+layering decays within 2–3 diameters, so with a container at least ``MIN_WIDTH_IN_DIAMETERS``
+diameters wide the control volume starts ≥ 3 diameters from every side wall; the bias this
+leaves is measured by comparing two container sizes (benchmarks/CALIBRATION.md).
+
+Scenario files are TOML with a ``[soil]`` table (:class:`~soilbin.config.SoilConfig`) and a
+``[test]`` table (:class:`PackingTestConfig`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from soilbin.config import BedConfig, SoilConfig
+from soilbin.errors import InputError
+
+#: Smallest container side, in particle diameters: the control volume (the middle half) then
+#: starts three diameters from the side walls.
+MIN_WIDTH_IN_DIAMETERS = 12.0
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PackingTestConfig(_Model):
+    """Container and preparation protocol of the packing test (SI units).
+
+    Defaults: a 0.2 × 0.2 m container of 8 mm particles trimmed to the bin's 0.25 m depth after
+    the paper's 0.9 m tall fill.
+    """
+
+    container_length: float = Field(0.2, gt=0, description="m")
+    container_width: float = Field(0.2, gt=0, description="m")
+    depth: float = Field(0.25, gt=0, description="m, after trimming")
+    particle_diameter: float = Field(0.008, gt=0, description="m, nominal")
+    size_distribution: Literal["uniform", "normal"] = "normal"
+    size_min: float = Field(0.95, gt=0)
+    size_max: float = Field(1.05, gt=0)
+    protocol: Literal["tall-fill", "surcharge", "direct"] = "tall-fill"
+    fill_height: float = Field(0.9, gt=0, description="m, tall-fill protocol")
+    surcharge_fill_height: float = Field(0.6, gt=0, description="m")
+    surcharge_stress: float = Field(3750.0, ge=0, description="Pa")
+    settle_max_time: float = Field(3.0, gt=0, description="s")
+    relax_time: float = Field(0.2, ge=0, description="s")
+    seed: int = 1
+
+    @model_validator(mode="after")
+    def _check(self):
+        smallest = MIN_WIDTH_IN_DIAMETERS * self.particle_diameter
+        for name in ("container_length", "container_width"):
+            if getattr(self, name) < smallest:
+                raise InputError(
+                    f"test.{name}",
+                    getattr(self, name),
+                    f">= {MIN_WIDTH_IN_DIAMETERS:g} particle diameters ({smallest:.4g} m) so "
+                    "that the side walls do not bias the control volume",
+                )
+        return self
+
+    def bed_config(self) -> BedConfig:
+        """The :class:`~soilbin.config.BedConfig` of this container (same protocol options).
+
+        Examples
+        --------
+        >>> PackingTestConfig().bed_config().length
+        0.2
+        """
+        return BedConfig(
+            length=self.container_length, width=self.container_width, depth=self.depth,
+            particle_diameter=self.particle_diameter, size_distribution=self.size_distribution,
+            size_min=self.size_min, size_max=self.size_max, protocol=self.protocol,
+            fill_height=self.fill_height, surcharge_fill_height=self.surcharge_fill_height,
+            surcharge_stress=self.surcharge_stress, settle_max_time=self.settle_max_time,
+            relax_time=self.relax_time, seed=self.seed,
+        )  # fmt: skip
+
+
+class PackingScenario(_Model):
+    """A packing-density scenario: the soil and the test."""
+
+    name: str = "packing"
+    soil: SoilConfig = SoilConfig()
+    test: PackingTestConfig = PackingTestConfig()
+
+
+@dataclass
+class PackingResult:
+    """Packing measured in the control volume, and how the bed got there.
+
+    Attributes
+    ----------
+    bulk_density : float
+        kg/m³.
+    solid_fraction, coordination_number, mean_overlap_ratio : float
+        Solid volume fraction, contacts per particle, mean overlap / mean radius.
+    control_particles, particles_filled, particles_kept : int
+    settled : bool
+        Whether the contact-count criterion was met before ``settle_max_time``.
+    settle_time, settled_height, wall_time : float
+        s, m (bed height before trimming), s.
+    protocol : str
+    stages : list of dict
+        The preparation stages (:class:`~soilbin.experiments.bed.BedReport`).
+    """
+
+    bulk_density: float
+    solid_fraction: float
+    coordination_number: float
+    mean_overlap_ratio: float
+    control_particles: int
+    particles_filled: int
+    particles_kept: int
+    settled: bool
+    settle_time: float
+    settled_height: float
+    wall_time: float
+    protocol: str
+    stages: list
+
+    def metrics(self) -> tuple[dict, dict]:
+        """Scalar metrics and their units, for ``metrics.json``."""
+        names = {
+            "bulk_density": "kg/m^3", "solid_fraction": "1", "coordination_number": "1",
+            "mean_overlap_ratio": "1", "control_particles": "1", "particles_filled": "1",
+            "particles_kept": "1", "settled": "1", "settle_time": "s", "settled_height": "m",
+            "wall_time": "s",
+        }  # fmt: skip
+        return {k: getattr(self, k) for k in names}, names
+
+    def to_dict(self) -> dict:
+        """Plain values (for JSON)."""
+        return asdict(self)
+
+
+def run_packing_test(
+    test: PackingTestConfig,
+    soil: SoilConfig,
+    threads: int | None = None,
+    progress: bool | None = None,
+) -> PackingResult:
+    """Prepare the container's bed and measure its packing in the central control volume.
+
+    Parameters
+    ----------
+    test : PackingTestConfig
+    soil : SoilConfig
+        Contact parameters (the calibration factors among them).
+    threads : int, optional
+        Engine threads.
+    progress : bool, optional
+        Progress bars (default: on a terminal).
+
+    Returns
+    -------
+    PackingResult
+
+    Examples
+    --------
+    >>> test = PackingTestConfig(container_length=0.17, container_width=0.17, depth=0.06,
+    ...     particle_diameter=0.014, fill_height=0.16, settle_max_time=0.5, relax_time=0.02)
+    >>> result = run_packing_test(test, SoilConfig(), threads=1, progress=False)
+    >>> 1000.0 < result.bulk_density < 1800.0
+    True
+    """
+    from soilbin.experiments.bed import prepare_bed
+
+    start = time.perf_counter()
+    _, report = prepare_bed(test.bed_config(), soil, threads=threads, progress=progress)
+    m = report.packing
+    return PackingResult(
+        bulk_density=m.bulk_density, solid_fraction=m.solid_fraction,
+        coordination_number=m.coordination_number, mean_overlap_ratio=m.mean_overlap_ratio,
+        control_particles=m.particles, particles_filled=report.particles_filled,
+        particles_kept=report.particles_kept, settled=bool(report.settle["settled"]),
+        settle_time=float(report.settle["time_s"]), settled_height=report.settled_height,
+        wall_time=time.perf_counter() - start, protocol=report.protocol, stages=report.stages,
+    )  # fmt: skip
+
+
+def run_packing_scenario(
+    scenario: PackingScenario,
+    out_dir: str | Path,
+    source: str | Path | None = None,
+    threads: int | None = None,
+    progress: bool | None = None,
+    overwrite: bool = False,
+) -> tuple[Path, PackingResult]:
+    """Run a packing scenario into a run folder: ``scenario.toml`` (a copy of *source* when
+    given), ``metrics.json`` and ``packing.json``; the folder appears only when complete."""
+    from soilbin.io.runfolder import run_folder, write_metrics
+
+    with run_folder(out_dir, overwrite=overwrite) as tmp:
+        if source is not None:
+            shutil.copyfile(source, tmp / "scenario.toml")
+        result = run_packing_test(scenario.test, scenario.soil, threads, progress)
+        write_metrics(tmp, *result.metrics())
+        document = {"name": scenario.name, "scenario": scenario.model_dump(), **result.to_dict()}
+        (tmp / "packing.json").write_text(json.dumps(document, indent=2) + "\n")
+    return Path(out_dir), result
