@@ -1,7 +1,8 @@
 """Scenario files (TOML) validated into typed models; SI units in every field.
 
-A scenario has the tables ``[soil]`` (contact parameters), ``[bed]`` (bin size, particles and
-the preparation protocol), ``[tool]`` (which shank, depth, speed, rake angle), ``[run]``
+A scenario has the tables ``[bed]`` (bin size, particles, the preparation protocol, and in
+``[bed.soil]`` the soil's contact parameters — the bed is made of that soil, so a study's
+replicate beds are keyed by the whole ``bed`` table), ``[tool]`` (which shank, depth, speed, rake angle), ``[run]``
 (engine settings and outputs) and ``[analysis]`` (zones and thresholds). Every field has a
 default, so ``soilbin run`` works on a scenario that names only what differs. Bad values raise
 :class:`~soilbin.errors.InputError` naming the dotted field.
@@ -86,6 +87,7 @@ class BedConfig(_Model):
     settle_max_time: float = Field(3.0, gt=0, description="s")
     relax_time: float = Field(0.2, ge=0, description="s")
     seed: int = 1
+    soil: SoilConfig = SoilConfig()
 
     @model_validator(mode="after")
     def _check(self):
@@ -141,7 +143,6 @@ class Scenario(_Model):
     """A whole soil-bin run."""
 
     name: str = "run"
-    soil: SoilConfig = SoilConfig()
     bed: BedConfig = BedConfig()
     tool: ToolConfig = ToolConfig()
     run: RunConfig = RunConfig()
@@ -166,14 +167,29 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     ...
     soilbin.errors.InputError: tool.rake_angle_deg = 95 is not allowed: must be less than 90
     """
+    return validate(Scenario, data, source)
+
+
+def validate(model: type[BaseModel], data: dict, prefix: str = ""):
+    """Validate *data* into *model*; the first bad field becomes an :class:`InputError` whose
+    name is the dotted path (after *prefix*, if the model is not a whole scenario).
+
+    Examples
+    --------
+    >>> validate(BedConfig, {"depth": 0.15}, "bed").depth
+    0.15
+    """
     try:
-        return Scenario.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
         original = err.get("ctx", {}).get("error")
         if isinstance(original, InputError):
             raise InputError(original.field, original.value, original.allowed) from None
-        field = ".".join(str(p) for p in err["loc"]) or source
+        path = [str(p) for p in err["loc"]]
+        if prefix and model is not Scenario:
+            path = [prefix, *path]
+        field = ".".join(path) or prefix or "input"
         value = err.get("input")
         if isinstance(value, dict):
             value = "{...}"
@@ -193,3 +209,46 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise InputError("scenario", str(path), f"valid TOML ({exc})") from None
     return parse_scenario(data, str(path))
+
+
+def dump_toml(data: dict) -> str:
+    """TOML text of a nested dict of scalars and lists (None values are left out).
+
+    Examples
+    --------
+    >>> print(dump_toml({"name": "a", "tool": {"depth": 0.2, "file": None}}))
+    name = "a"
+    <BLANKLINE>
+    [tool]
+    depth = 0.2
+    <BLANKLINE>
+    """
+
+    def scalar(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        return repr(v)
+
+    def table(d, prefix, out):
+        for k, v in d.items():
+            if v is not None and not isinstance(v, dict):
+                out.append(f"{k} = {scalar(v)}")
+        for k, v in d.items():
+            if isinstance(v, dict):
+                name = f"{prefix}.{k}" if prefix else k
+                out.append("")
+                out.append(f"[{name}]")
+                table(v, name, out)
+
+    lines: list[str] = []
+    table(data, "", lines)
+    return "\n".join(lines) + "\n"
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """TOML text that :func:`load_scenario` reads back into the same scenario."""
+    return dump_toml(scenario.model_dump())

@@ -88,7 +88,7 @@ def test_threshold_selection_matches_measured_profile_and_sensitivity():
     assert len(result.area_change_percent) == 2
     sharp = measure_furrow_cross_section(hm, threshold=5.0)
     assert sharp.area_change_percent == (0.0, 0.0)
-    with pytest.raises(InputError):
-        measure_furrow_cross_section(hm)
+    automatic = measure_furrow_cross_section(hm)  # Otsu's threshold: the sharp furrow again
+    assert automatic.boundary.area == pytest.approx(sharp.boundary.area)
     with pytest.raises(InputError):
         find_furrow_boundary(hm, -1.0)

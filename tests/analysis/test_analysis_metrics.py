@@ -58,7 +58,8 @@ def test_metrics_of_constructed_pass():
     assert m["bulk_density_before"] == pytest.approx(MASS / H**3)
     assert m["bulk_density_reduction_percent"] == pytest.approx(100 * 450 / 4100)
     assert abs(m["furrow_cross_section_area"] - 108 * H**2) <= 2 * H**2
-    assert m["furrow_width"] == 0.0
+    assert abs(m["furrow_width"] - 9 * H) <= 2 * H + 1e-9  # failure boundary at the surface
+    assert m["surface_furrow_width"] == 0.0  # no open trench left on the surface
     assert m["ridge_height"] == pytest.approx(0.02 + R + (0.5 * H - R))
     assert m["lateral_soil_throw"] == pytest.approx(2 * 17 * H)
     expected = (

@@ -104,6 +104,24 @@ class FurrowCrossSection:
     profile_deviation: float | None
 
 
+def compute_furrow_width(boundary: FurrowBoundary) -> float:
+    """Width of the failure boundary at the surface, m: the lateral extent of the lattice
+    columns the furrow reaches (as the field measures it, on the failure-boundary scan).
+
+    Examples
+    --------
+    >>> b = FurrowBoundary(np.arange(5) * 0.01, np.array([np.nan, 0.02, 0.05, 0.01, np.nan]),
+    ...                    0.0008, np.zeros((1, 5), bool), 1.0, "skimage")
+    >>> round(compute_furrow_width(b), 6)
+    0.03
+    """
+    inside = np.flatnonzero(np.isfinite(boundary.depth) & (boundary.depth > 0))
+    if inside.size == 0:
+        return 0.0
+    dy = float(boundary.y[1] - boundary.y[0]) if boundary.y.size > 1 else 0.0
+    return float(boundary.y[inside[-1]] - boundary.y[inside[0]] + dy)
+
+
 def make_lattice(zone: AnalysisZone, nominal_radius: float) -> tuple[np.ndarray, np.ndarray]:
     """Cell edges in y and z for the zone: cells ``2.4 × nominal_radius`` square.
 
@@ -330,6 +348,29 @@ def select_threshold(
     return float(candidates[int(np.argmin(deviations))])
 
 
+def select_threshold_otsu(
+    heat_map: HeatMap, *, scale: str = "skimage", background: HeatMap | None = None
+) -> float:
+    """Otsu's threshold of the gradient magnitude of the count map (minus *background*).
+
+    Examples
+    --------
+    >>> counts = np.full((10, 11), 10); counts[6:, 3:8] = 3
+    >>> hm = HeatMap(counts, np.arange(12) * 0.01 - 0.055, np.arange(11) * 0.01 - 0.1)
+    >>> bool(0 < select_threshold_otsu(hm) < compute_gradient_magnitude(counts).max())
+    True
+    """
+    from skimage.filters import threshold_otsu
+
+    image = heat_map.counts.astype(float)
+    if background is not None:
+        image = image - background.counts
+    gradient = compute_gradient_magnitude(image, scale=scale)
+    if np.ptp(gradient) == 0:
+        raise InputError("heat_map", "uniform", "a map with a furrow edge to threshold")
+    return float(threshold_otsu(gradient))
+
+
 def measure_furrow_cross_section(
     heat_map: HeatMap,
     *,
@@ -343,9 +384,11 @@ def measure_furrow_cross_section(
 ) -> FurrowCrossSection:
     """Furrow boundary and area, with the ±15 % threshold sensitivity always reported.
 
-    Give either ``threshold`` or a measured profile (``profile_y``, ``profile_depth``) from which
+    Give ``threshold``, or a measured profile (``profile_y``, ``profile_depth``) from which
     :func:`select_threshold` picks it; when both are given the threshold is used and the
-    deviation from the profile is reported.
+    deviation from the profile is reported. With neither, the threshold is Otsu's (the value
+    that best separates the gradient magnitudes into two classes,
+    :func:`select_threshold_otsu`), a reproducible default where no field profile exists.
 
     Examples
     --------
@@ -356,13 +399,13 @@ def measure_furrow_cross_section(
     (0.0, 0.0)
     """
     has_profile = profile_y is not None and profile_depth is not None
-    if threshold is None and not has_profile:
-        raise InputError("threshold", None, "a value, or a measured profile to choose it")
     if not 0 < sensitivity < 1:
         raise InputError("sensitivity", sensitivity, "a fraction in (0, 1)")
     options = {"scale": scale, "background": background, "tool_y": tool_y}
-    if threshold is None:
+    if threshold is None and has_profile:
         threshold = select_threshold(heat_map, profile_y, profile_depth, **options)
+    elif threshold is None:
+        threshold = select_threshold_otsu(heat_map, scale=scale, background=background)
     boundary = find_furrow_boundary(heat_map, threshold, **options)
     changes = []
     for factor in (1 - sensitivity, 1 + sensitivity):

@@ -20,7 +20,7 @@ class GeometryContacts:
         Geometry contacts one particle may have at once; overflow raises naming it.
     """
 
-    def __init__(self, geometries, capacity: int = 6):
+    def __init__(self, geometries, capacity: int = 12):
         names = [g.name for g in geometries]
         if len(set(names)) != len(names):
             raise InputError("geometries", names, "unique names")

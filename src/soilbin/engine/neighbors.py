@@ -183,10 +183,10 @@ class NeighborList:
     [1, 0, 0]
     """
 
-    def __init__(self, capacity: int = 16, skin: float = 0.0008):
+    def __init__(self, capacity: int = 24, skin: float = 0.0008):
         self.capacity = int(capacity)
         self.skin = float(skin)
-        self.nbr = np.zeros((0, self.capacity), np.int64)
+        self.nbr = np.zeros((0, self.capacity), np.int32)
         self.count = np.zeros(0, np.int64)
         self.delta0 = np.zeros((0, self.capacity))
         self.spring = np.zeros((0, self.capacity, 3))
@@ -215,7 +215,7 @@ class NeighborList:
         x = np.ascontiguousarray(position[order])
         r = np.ascontiguousarray(radius[order])
         n = len(r)
-        nbr = np.empty((n, self.capacity), np.int64)
+        nbr = np.empty((n, self.capacity), np.int32)
         count = np.empty(n, np.int64)
         _build_half_list(x, r, self.skin, lo, inv, dims, axis_order, start, nbr, count)
         if n and count.max() > self.capacity:

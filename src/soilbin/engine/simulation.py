@@ -99,8 +99,8 @@ class Simulation:
         options: ContactOptions | None = None,
         threads: int | None = None,
         skin: float | None = None,
-        neighbor_capacity: int = 16,
-        geometry_capacity: int = 6,
+        neighbor_capacity: int = 24,
+        geometry_capacity: int = 12,
         domain=None,
         steps_per_contact_period: float = 20.0,
     ):

@@ -142,20 +142,28 @@ class _ServoMotion(Motion):
 
 
 def prepare_bed(
-    bed: BedConfig, soil: SoilConfig, threads: int | None = None, progress: bool | None = None
+    bed: BedConfig,
+    soil: SoilConfig | None = None,
+    threads: int | None = None,
+    progress: bool | None = None,
 ) -> tuple[Particles, BedReport]:
     """Fill, settle, (press,) trim and relax a bed; return its particles and a report.
+
+    *soil*, when given, replaces ``bed.soil`` (handy for calibration designs).
 
     Examples
     --------
     >>> from soilbin.config import BedConfig, SoilConfig
     >>> cfg = BedConfig(length=0.12, width=0.08, depth=0.05, particle_diameter=0.012,
-    ...                 fill_height=0.1, settle_max_time=0.4, relax_time=0.05)
-    >>> particles, report = prepare_bed(cfg, SoilConfig(), threads=1, progress=False)
+    ...                 fill_height=0.14, settle_max_time=0.4, relax_time=0.05)
+    >>> particles, report = prepare_bed(cfg, threads=1, progress=False)
     >>> bool((particles.position[:, 2] <= 0).all())
     True
     """
     start_wall = time.perf_counter()
+    if soil is not None:
+        bed = bed.model_copy(update={"soil": soil})
+    soil = bed.soil
     table = soil.material_table()
     options = ContactOptions(cohesion_version=soil.cohesion_version)
     fill_top = {
@@ -224,10 +232,9 @@ def prepare_bed(
     return kept, report_out
 
 
-def save_bed(path: str | Path, particles: Particles, report: BedReport, bed: BedConfig,
-             soil: SoilConfig) -> Path:  # fmt: skip
+def save_bed(path: str | Path, particles: Particles, report: BedReport, bed: BedConfig) -> Path:
     """Write a prepared bed (particles, report, the configuration that made it) atomically."""
-    meta = {"report": report.to_dict(), "bed": bed.model_dump(), "soil": soil.model_dump()}
+    meta = {"report": report.to_dict(), "bed": bed.model_dump()}
     return save_checkpoint(path, particles.arrays(), meta)
 
 
@@ -235,6 +242,26 @@ def load_bed(path: str | Path) -> tuple[Particles, dict]:
     """Read a bed written by :func:`save_bed`: its particles and metadata."""
     arrays, meta = load_checkpoint(path)
     return Particles.from_arrays(arrays), meta
+
+
+BED_FILE = "bed.h5"
+
+
+def prepare_bed_from_params(bed_params: dict, bed_dir: Path) -> None:
+    """Study interface: prepare the bed of a ``bed`` table into ``bed_dir/bed.h5``.
+
+    Also writes ``bed_dir/bed.json`` (the report). Used by :mod:`soilbin.studies`.
+    """
+    import json
+
+    from soilbin.config import validate
+
+    bed = validate(BedConfig, bed_params, "bed")
+    particles, report = prepare_bed(bed, progress=False)
+    bed_dir = Path(bed_dir)
+    bed_dir.mkdir(parents=True, exist_ok=True)
+    save_bed(bed_dir / BED_FILE, particles, report, bed)
+    (bed_dir / "bed.json").write_text(json.dumps(report.to_dict(), indent=2))
 
 
 __all__ = [
@@ -245,5 +272,6 @@ __all__ = [
     "load_bed",
     "measure_packing",
     "prepare_bed",
+    "prepare_bed_from_params",
     "save_bed",
 ]

@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from soilbin.config import BedConfig, SoilConfig
 from soilbin.errors import InputError
@@ -75,6 +75,14 @@ class PackingTestConfig(_Model):
                     f">= {MIN_WIDTH_IN_DIAMETERS:g} particle diameters ({smallest:.4g} m) so "
                     "that the side walls do not bias the control volume",
                 )
+        try:
+            self.bed_config()
+        except ValidationError as exc:
+            original = exc.errors()[0].get("ctx", {}).get("error")
+            if isinstance(original, InputError):
+                name = original.field.replace("bed.", "test.", 1)
+                raise InputError(name, original.value, original.allowed) from None
+            raise
         return self
 
     def bed_config(self) -> BedConfig:

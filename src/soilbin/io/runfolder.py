@@ -203,7 +203,8 @@ def _json_value(name: str, value: Any) -> Any:
 def write_metrics(
     run_dir: str | os.PathLike, metrics: Mapping[str, Any], units: Mapping[str, str]
 ) -> Path:
-    """Write ``metrics.json`` into a run folder: ``{"metrics": {...}, "units": {...}}``.
+    """Write ``metrics.json`` into a run folder: every metric as a top-level key, plus a
+    ``units`` map (so ``json.load(f)["draft_force"]`` is the value in SI).
 
     Parameters
     ----------
@@ -239,10 +240,10 @@ def write_metrics(
     extra = [name for name in units if name not in metrics]
     if extra:
         raise InputError("units", extra, "units of given metrics only")
-    document = {
-        "metrics": {str(name): _json_value(name, value) for name, value in metrics.items()},
-        "units": {str(name): str(unit) for name, unit in units.items()},
-    }
+    if "units" in metrics:
+        raise InputError("metrics", "units", "metric names other than 'units'")
+    document = {str(name): _json_value(name, value) for name, value in metrics.items()}
+    document["units"] = {str(name): str(unit) for name, unit in units.items()}
     path = Path(run_dir) / METRICS_FILE
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
@@ -264,7 +265,8 @@ def read_metrics(run_dir: str | os.PathLike) -> tuple[dict[str, Any], dict[str, 
     if not path.is_file():
         raise InputError("metrics file", str(path), "an existing metrics.json")
     document = json.loads(path.read_text())
-    return document["metrics"], document["units"]
+    units = document.pop("units")
+    return document, units
 
 
 def write_time_series_csv(path: str | os.PathLike, columns: Mapping[str, np.ndarray]) -> Path:
