@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from soilbin.config import BedConfig, SoilConfig
+from soilbin.config import BedConfig
 from soilbin.errors import InputError
 from soilbin.experiments.bed import load_bed, measure_packing, prepare_bed, save_bed
 
@@ -21,7 +21,7 @@ def test_measure_packing_of_a_cubic_lattice():
 @pytest.fixture(scope="module")
 def direct_bed():
     cfg = BedConfig(protocol="direct", **SMALL)
-    return cfg, *prepare_bed(cfg, SoilConfig(), threads=1, progress=False)
+    return cfg, *prepare_bed(cfg, threads=1, progress=False)
 
 
 def test_prepared_bed_lies_below_the_surface_and_is_settled(direct_bed):
@@ -36,7 +36,7 @@ def test_prepared_bed_lies_below_the_surface_and_is_settled(direct_bed):
 
 def test_bed_round_trips_through_its_file(direct_bed, tmp_path):
     cfg, particles, report = direct_bed
-    path = save_bed(tmp_path / "bed.h5", particles, report, cfg, SoilConfig())
+    path = save_bed(tmp_path / "bed.h5", particles, report, cfg)
     again, meta = load_bed(path)
     np.testing.assert_array_equal(again.position, particles.position)
     assert meta["bed"]["protocol"] == "direct"
@@ -47,7 +47,7 @@ def test_surcharge_compacts_the_bed_more_than_no_surcharge(direct_bed):
     _, _, loose = direct_bed
     cfg = BedConfig(protocol="surcharge", surcharge_fill_height=0.15, surcharge_stress=6000.0,
                     **SMALL)  # fmt: skip
-    _, pressed = prepare_bed(cfg, SoilConfig(), threads=1, progress=False)
+    _, pressed = prepare_bed(cfg, threads=1, progress=False)
     stage = next(s for s in pressed.stages if s["stage"] == "surcharge")
     assert stage["reached"]
     assert pressed.packing.bulk_density > loose.packing.bulk_density * 1.03
@@ -56,4 +56,4 @@ def test_surcharge_compacts_the_bed_more_than_no_surcharge(direct_bed):
 def test_a_fill_too_low_to_reach_the_depth_is_refused():
     cfg = BedConfig(protocol="tall-fill", fill_height=0.07, **SMALL)
     with pytest.raises(InputError, match=r"bed\.fill_height"):
-        prepare_bed(cfg, SoilConfig(), threads=1, progress=False)
+        prepare_bed(cfg, threads=1, progress=False)
