@@ -3,9 +3,9 @@
 A scenario has the tables ``[bed]`` (bin size, particles, the preparation protocol, and in
 ``[bed.soil]`` the soil's contact parameters — the bed is made of that soil, so a study's
 replicate beds are keyed by the whole ``bed`` table), ``[tool]`` (which shank, depth, speed,
-rake angle), ``[run]`` (engine settings and outputs) and ``[analysis]`` (zones and thresholds). Every field has a
-default, so ``soilbin run`` works on a scenario that names only what differs. Bad values raise
-:class:`~soilbin.errors.InputError` naming the dotted field.
+rake angle), ``[run]`` (engine settings and outputs) and ``[analysis]`` (zones and
+thresholds). Every field has a default, so ``soilbin run`` works on a scenario that names only
+what differs. Bad values raise :class:`~soilbin.errors.InputError` naming the dotted field.
 """
 
 from __future__ import annotations
