@@ -1,0 +1,149 @@
+import json
+import operator
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from soilbin.calibration.calibrate import (
+    CalibrationConfig,
+    load_calibration_config,
+    run_cached_jobs,
+)
+from soilbin.cli import app, main
+from soilbin.errors import InputError
+from soilbin.experiments.repose import parse_model
+
+TINY = """
+name = "tiny"
+
+[repose]
+target_pile_height = 0.03
+low = 0.02
+high = 0.6
+max_evaluations = 2
+
+[repose.test]
+pipe_inner_diameter = 0.06
+cap_inner_diameter = 0.07
+fill_height = 0.04
+particle_diameter = 0.014
+lift_speed = 0.3
+settle_max_time = 0.4
+rest_min_time = 0.1
+rest_max_time = 0.2
+
+[packing]
+target_bulk_density = 1150.0
+center_points = 1
+
+[packing.factors]
+yield_strength = [30000.0, 60000.0]
+restitution = [0.2, 0.6]
+
+[packing.test]
+container_length = 0.17
+container_width = 0.17
+depth = 0.05
+particle_diameter = 0.014
+protocol = "direct"
+settle_max_time = 0.4
+relax_time = 0.0
+"""
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("calibrate")
+    config = folder / "tiny.toml"
+    config.write_text(TINY)
+    out = folder / "out"
+    result = CliRunner().invoke(
+        app, ["calibrate", str(config), "--out", str(out), "--workers", "2"]
+    )
+    assert result.exit_code == 0, result.output
+    return config, out
+
+
+def test_pipeline_writes_design_json_and_report(calibrated):
+    _, out = calibrated
+    design = pd.read_csv(out / "design.csv")
+    assert len(design) == 9  # 4 corners, 4 faces, 1 centre
+    assert design["bulk_density"].between(800.0, 1800.0).all()
+    assert {"solid_fraction", "coordination_number", "mean_overlap_ratio"} <= set(design)
+    document = json.loads((out / "calibration.json").read_text())
+    assert document["runs"] == 9 + 2 + 1  # packing design, two pile heights, confirmation
+    surface = document["packing"]["surface"]
+    assert surface["anova"][0]["term"] == "model"
+    confirmation = document["packing"]["confirmation"]
+    expected = 100 * (confirmation["bulk_density"] - 1150.0) / 1150.0
+    assert confirmation["error_percent"] == pytest.approx(expected)
+    optimum = document["packing"]["optimum"]["factors"]
+    assert document["calibrated_soil"]["yield_strength"] == pytest.approx(optimum["yield_strength"])
+    friction = document["friction"]
+    assert [e["value"] for e in friction["evaluations"]] == [0.02, 0.6]
+    assert document["calibrated_soil"]["rolling_friction"] == friction["value"]
+    html = (out / "report.html").read_text()
+    assert "ANOVA" in html and "data:image/png;base64" in html and "confirmation" in html
+
+
+def test_second_run_resumes_without_rerunning(calibrated):
+    config, out = calibrated
+    point = out / "points" / "packing_001.json"
+    stored = json.loads(point.read_text())
+    stored["result"]["bulk_density"] += 100.0  # a re-run would overwrite this
+    point.write_text(json.dumps(stored))
+    result = CliRunner().invoke(
+        app, ["calibrate", str(config), "--out", str(out), "--workers", "1"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "0 virtual tests run" in result.stdout
+    design = pd.read_csv(out / "design.csv")
+    assert design.loc[design["std_order"] == 1, "bulk_density"].item() == pytest.approx(
+        stored["result"]["bulk_density"]
+    )
+
+
+def test_cached_jobs_run_once_in_parallel(tmp_path):
+    jobs = [(tmp_path / f"j{k}.json", operator.or_, {"k": k}, {"soil": 1}) for k in range(3)]
+    results, ran = run_cached_jobs(jobs, workers=2)
+    assert ran == 3 and results[2] == {"k": 2, "soil": 1}
+    changed = [*jobs[:2], (jobs[2][0], operator.or_, {"k": 5}, {"soil": 1})]
+    results, ran = run_cached_jobs(changed, workers=1)
+    assert ran == 1 and results[2] == {"k": 5, "soil": 1}
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        ({"packing": {"factors": {"yield_strength": [3e4, 6e4], "moisture": [0, 1]}}},
+         "packing.factors"),
+        ({"packing": {"factors": {"yield_strength": [6e4, 3e4], "restitution": [0.2, 0.6]}}},
+         "packing.factors.yield_strength"),
+        ({"packing": {"factors": {"yield_strength": [3e4, 6e4], "restitution": [0.2, 1.5]}}},
+         "packing.factors.restitution"),
+        ({"packing": {"factors": {"yield_strength": [3e4, 6e4]}}}, "packing.factors"),
+        ({"repose": {"low": 0.5, "high": 0.1}}, "repose.low"),
+        ({"repose": {"search": "sliding"}}, "repose.search"),
+        ({"workers": 0}, "workers"),
+    ],
+)  # fmt: skip
+def test_bad_config_names_the_field(data, field):
+    with pytest.raises(InputError) as info:
+        parse_model(CalibrationConfig, data)
+    assert info.value.field == field
+
+
+def test_example_configs_are_valid():
+    small = load_calibration_config("examples/calibration/ci_small.toml")
+    paper = load_calibration_config("examples/calibration/paper.toml")
+    assert len(small.packing.factors) == 3 and paper.packing.center_points == 5
+    assert paper.packing.target_bulk_density == 1516.0
+
+
+def test_cli_refuses_bad_workers(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["calibrate", "examples/calibration/ci_small.toml", "--out", str(tmp_path),
+              "--workers", "0"])  # fmt: skip
+    assert info.value.code == 2
+    assert "--workers" in capsys.readouterr().err
