@@ -147,3 +147,12 @@ def test_cli_refuses_bad_workers(tmp_path, capsys):
               "--workers", "0"])  # fmt: skip
     assert info.value.code == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_a_refused_virtual_test_raises_input_error_in_the_parent(tmp_path):
+    refusal = {"input_error": ["bed.fill_height", "0.9", "tall enough"]}
+    jobs = [(tmp_path / f"j{k}.json", operator.or_, refusal, {"k": k}) for k in range(2)]
+    with pytest.raises(InputError) as info:
+        run_cached_jobs(jobs, workers=2)
+    assert info.value.field == "bed.fill_height"
+    assert not (tmp_path / "j0.json").exists()  # nothing stored: it runs again next time

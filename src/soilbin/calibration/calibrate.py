@@ -144,17 +144,29 @@ def _soil_with(soil: SoilConfig, update: dict, field: str = "soil") -> SoilConfi
 
 
 # --------------------------------------------------------------------------- workers
+def _refused(exc: InputError) -> dict:
+    """An :class:`InputError` as plain values (it does not survive pickling back from a
+    worker); :func:`run_cached_jobs` raises it again in the parent."""
+    return {"input_error": [exc.field, str(exc.value), exc.allowed]}
+
+
 def _packing_job(test: dict, soil: dict) -> dict:
     from soilbin.experiments.packing import run_packing_test
 
-    result = run_packing_test(PackingTestConfig(**test), SoilConfig(**soil), 1, False)
+    try:
+        result = run_packing_test(PackingTestConfig(**test), SoilConfig(**soil), 1, False)
+    except InputError as exc:
+        return _refused(exc)
     return result.to_dict()
 
 
 def _repose_job(test: dict, soil: dict) -> dict:
     from soilbin.experiments.repose import run_lifting_cylinder
 
-    _, result = run_lifting_cylinder(ReposeTestConfig(**test), SoilConfig(**soil), 1, False)
+    try:
+        _, result = run_lifting_cylinder(ReposeTestConfig(**test), SoilConfig(**soil), 1, False)
+    except InputError as exc:
+        return _refused(exc)
     return result.to_dict()
 
 
@@ -197,7 +209,8 @@ def run_cached_jobs(
 
     Each job's result is written to its *path* with its parameters as it completes, so an
     interrupted calibration resumes from the finished ones. With ``workers > 1`` the jobs run
-    in spawned processes with ``NUMBA_NUM_THREADS=1``.
+    in spawned processes with ``NUMBA_NUM_THREADS=1``. A job that refuses its input (returns
+    ``{"input_error": [field, value, allowed]}``) raises that :class:`InputError` here.
     """
     results: list[dict | None] = []
     todo = []
@@ -207,10 +220,17 @@ def run_cached_jobs(
         results.append(stored)
         if stored is None:
             todo.append((k, path, fn, test, soil, key))
+
+    def finish(k, path, key, result, soil):
+        if "input_error" in result:
+            name, value, allowed = result["input_error"]
+            raise InputError(name, value, f"{allowed} (virtual test {path.name})")
+        results[k] = result
+        _write_json(path, {"key": key, "result": result})
+
     if workers <= 1 or len(todo) <= 1:
         for k, path, fn, test, soil, key in todo:
-            results[k] = fn(test, soil)
-            _write_json(path, {"key": key, "result": results[k]})
+            finish(k, path, key, fn(test, soil), soil)
     elif todo:
         with (
             _one_thread_env(),
@@ -218,12 +238,11 @@ def run_cached_jobs(
                 max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
             ) as pool,
         ):
-            futures = {pool.submit(fn, test, soil): (k, path, key)
+            futures = {pool.submit(fn, test, soil): (k, path, key, soil)
                        for k, path, fn, test, soil, key in todo}  # fmt: skip
             for future in as_completed(futures):
-                k, path, key = futures[future]
-                results[k] = future.result()
-                _write_json(path, {"key": key, "result": results[k]})
+                k, path, key, soil = futures[future]
+                finish(k, path, key, future.result(), soil)
     return results, len(todo)
 
 
