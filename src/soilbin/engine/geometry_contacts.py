@@ -87,8 +87,12 @@ class GeometryContacts:
             extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * r_max
             cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
             lo, dims, start, items = build_triangle_grid(tri, r_max, cell)
+            normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            length = np.linalg.norm(normal, axis=1)
+            normal = np.ascontiguousarray(normal / np.where(length > 0, length, 1.0)[:, None])
         else:
             tri = np.zeros((0, 3, 3))
+            normal = np.zeros((0, 3))
             lo, dims, cell = np.zeros(3), np.ones(3, np.int64), 1.0
             start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
         return (
@@ -98,7 +102,7 @@ class GeometryContacts:
             center,
             planes,
             cylinders,
-            (tri, self.tri_geom, lo, cell, dims, start, items),
+            (tri, normal, self.tri_geom, lo, cell, dims, start, items),
         )
 
     def add_forces(self, p, t, dt, tables, options, threads) -> np.ndarray:

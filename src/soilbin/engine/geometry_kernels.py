@@ -5,10 +5,19 @@ particle's own history slots (plastic overlap, tangential spring), so one partic
 its own row and particles run in parallel. Forces and torques on each geometry are summed per
 chunk of particles and reduced afterwards (deterministic).
 
-A sphere touching a mesh across a shared edge or vertex sees the same closest point on every
-triangle there: such edge/vertex contacts are merged into one, and dropped altogether when the
-same mesh already has a face-interior contact with the particle (face priority), so a sphere
-rolling over a flat two-triangle plate feels one contact, not two.
+A sphere touching a mesh across a shared edge or vertex sees nearly the same contact through
+every triangle there. Per particle and mesh: face-interior contacts on one plane (normals
+within 0.8°) merge into the deepest; edge/vertex contacts count only when the mesh has no
+face-interior contact with the particle (face priority), and then only the deepest one (the
+closest feature), so a sphere on a plate made of a fan of thin triangles, or at a corner where
+many slivers meet, feels one contact, not one per triangle. Concave corners, where a sphere
+touches two planes, keep both face contacts.
+
+Mesh faces are one-sided: a face acts along its outward normal n (meshes are closed, wound
+outward) with overlap δ = R − s, s = (x − a)·n the signed distance of the centre, for
+−R < s < R. A particle pushed past a face's plane (s < 0) is still pushed back out, so soft
+contacts cannot snap through a thin share; faces it lies more than R behind are ignored, and
+edge/vertex contacts act only on centres in front of the face.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from soilbin.engine.options import FASTMATH
 KEY_PLANE = 0
 KEY_CYLINDER = 1 << 40
 KEY_TRIANGLE = 2 << 40
+COS_SAME_FACE = 0.9999  # normals within 0.8°: the same plane of a mesh
 
 
 @njit(cache=True)
@@ -129,14 +139,21 @@ def build_triangle_grid(tri, margin, cell):
 def _add_candidate(
     m, cap, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd
 ):
-    if face == 0:
-        for s in range(m):
-            if bg[s] == g and bface[s] == 0:
-                ex = bq[s, 0] - qx
-                ey = bq[s, 1] - qy
-                ez = bq[s, 2] - qz
-                if ex * ex + ey * ey + ez * ez < 1e-20:
-                    return m  # same edge/vertex point from a neighbouring triangle
+    # one plane seen through several coplanar triangles, or one corner seen through the edges
+    # and vertices of many: keep the deepest (faces: per plane; edges/vertices: one per mesh)
+    for s in range(m):
+        if bg[s] == g and bface[s] == face and bkey[s] >= KEY_TRIANGLE and key >= KEY_TRIANGLE:
+            if face == 0 or nx * bn[s, 0] + ny * bn[s, 1] + nz * bn[s, 2] > COS_SAME_FACE:
+                if delta > bd[s]:
+                    bkey[s] = key
+                    bq[s, 0] = qx
+                    bq[s, 1] = qy
+                    bq[s, 2] = qz
+                    bn[s, 0] = nx
+                    bn[s, 1] = ny
+                    bn[s, 2] = nz
+                    bd[s] = delta
+                return m
     if m >= cap:
         return m + 1
     bkey[m] = key
@@ -156,7 +173,7 @@ def _add_candidate(
 def geometry_forces(
     nchunks, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi, wcount,
     plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
-    tri, tri_geom, grid_lo, grid_cell, grid_dims, grid_start, grid_items,
+    tri, tri_normal, tri_geom, grid_lo, grid_cell, grid_dims, grid_start, grid_items,
     geom_mat, geom_vel, geom_omega, geom_center,
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net, out,
 ):  # fmt: skip
@@ -230,16 +247,28 @@ def geometry_forces(
                     cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
                     for s in range(grid_start[cell], grid_start[cell + 1]):
                         t = grid_items[s]
+                        fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
+                        sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
+                              + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
+                        if sd >= ri or sd <= -ri:
+                            continue
                         qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
+                        if region == 0:
+                            m = _add_candidate(
+                                m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
+                                -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
+                            )  # fmt: skip
+                            continue
+                        if sd <= 0.0:
+                            continue
                         ex, ey, ez = qx - px, qy - py, qz - pz
                         d2 = ex * ex + ey * ey + ez * ez
                         if d2 >= ri * ri or d2 == 0.0:
                             continue
                         dist = np.sqrt(d2)
                         m = _add_candidate(
-                            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1 if region == 0 else 0,
-                            qx, qy, qz, ri - dist, ex / dist, ey / dist, ez / dist,
-                            bkey, bg, bface, bq, bn, bd,
+                            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
+                            ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
                         )  # fmt: skip
             if m > bcap:
                 worst[c] = max(worst[c], m)

@@ -1,0 +1,137 @@
+"""The engine benchmark: a settled cohesive bed of the paper's soil (Table 3, 8 mm particles)
+with a shank driven through it at 1.34 m/s under the full contact law (HSCM + tangential
+history + linear cohesion + rolling friction).
+
+The bed is built by tiling one settled block (prepared once with the ``direct`` protocol and
+cached on disk) along x and y to the requested particle count, then relaxed briefly so the
+seams heal; the timed steps start with the tool entering the bed.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from soilbin.config import BedConfig
+from soilbin.engine import ContactOptions, Particles
+from soilbin.engine.simulation import Simulation
+from soilbin.engine.walls import Motion, TriangleMesh, box_walls
+from soilbin.errors import InputError
+from soilbin.experiments.bed import STEEL, load_bed, prepare_bed, save_bed
+
+TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, protocol="direct",
+                 settle_max_time=1.0, relax_time=0.05, seed=1)  # fmt: skip
+
+
+@dataclass
+class BenchmarkResult:
+    """One benchmark run (rates in particle-steps per second, memory in bytes)."""
+
+    particles: int
+    steps: int
+    particle_steps_per_second: float
+    peak_memory_bytes: int
+    memory_per_particle_bytes: float
+    backend: str
+    threads: int
+    contacts_per_particle: float
+    neighbor_rebuilds: int
+    stage_seconds: dict
+    wall_time_s: float
+
+    def as_dict(self) -> dict:
+        """Plain values (for ``--json``)."""
+        return asdict(self)
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("SOILBIN_CACHE") or os.path.join(Path.home(), ".cache", "soilbin")
+    path = Path(base)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def settled_tile(progress: bool | None = None) -> Particles:
+    """The settled block the benchmark bed is tiled from (cached after the first call)."""
+    path = _cache_dir() / "benchmark_tile_v1.h5"
+    if path.is_file():
+        return load_bed(path)[0]
+    particles, report = prepare_bed(TILE, progress=progress)
+    save_bed(path, particles, report, TILE)
+    return particles
+
+
+def tiled_bed(n_particles: int, tile: Particles) -> tuple[Particles, tuple[float, float]]:
+    """At least *n_particles* particles: copies of *tile* side by side in x (and y for large
+    counts, keeping the bed about 2.5 × longer than wide); returns it and (length, width)."""
+    per_tile = len(tile)
+    tiles = max(1, int(np.ceil(n_particles / per_tile)))
+    ny = max(1, round(np.sqrt(tiles / 2.5)))
+    nx = int(np.ceil(tiles / ny))
+    parts = []
+    for i in range(nx):
+        for j in range(ny):
+            copy = tile.take(np.arange(per_tile))
+            copy.position[:, 0] += i * TILE.length
+            copy.position[:, 1] += (j + 0.5) * TILE.width - 0.5 * ny * TILE.width
+            parts.append(copy)
+    bed = parts[0]
+    for p in parts[1:]:
+        bed = bed.concatenate(p)
+    # drop particles from the far end so the kept bed stays a box
+    order = np.argsort(-bed.position[:, 0], kind="stable")
+    keep = np.ones(len(bed), bool)
+    keep[order[: len(bed) - n_particles]] = False
+    bed = bed.take(keep)
+    length = float(bed.position[:, 0].max() + bed.radius.max())
+    return bed, (length, ny * TILE.width)
+
+
+def run_engine_benchmark(
+    n_particles: int, steps: int = 400, threads: int | None = None, progress: bool | None = None
+) -> BenchmarkResult:
+    """Time *steps* steps of a tool entering a settled bed of about *n_particles* particles."""
+    if n_particles < 1000:
+        raise InputError("particles", n_particles, ">= 1000")
+    if steps < 1:
+        raise InputError("steps", steps, ">= 1")
+    baseline = _peak_rss()
+    tile = settled_tile(progress)
+    bed, (length, width) = tiled_bed(n_particles, tile)
+    from soilbin.geometry import build_bioinspired_shank
+
+    mesh = build_bioinspired_shank(rake_angle_deg=35.0)
+    mesh.apply_translation((-0.005, 0.0, -0.2))
+    tool = TriangleMesh.from_trimesh("tool", STEEL, mesh, Motion(velocity=(1.34, 0, 0),
+                                     start_time=0.0, center=(-0.005, 0, -0.2)))  # fmt: skip
+    walls = box_walls((0.0, -0.5 * width, -TILE.depth), (length, 0.5 * width, 1.0), STEEL)
+    sim = Simulation(bed, TILE.soil.material_table(), [*walls, tool], threads=threads,
+                     options=ContactOptions())  # fmt: skip
+    sim.run(20 * sim.dt, progress=False)  # the seams heal; the tool moves 1.3 mm meanwhile
+    for key in sim.timings:
+        sim.timings[key] = 0.0
+    builds = sim.neighbors.builds
+    start = time.perf_counter()
+    sim.run(steps * sim.dt, progress=progress, label="benchmark")
+    wall = time.perf_counter() - start
+    peak = _peak_rss()
+    return BenchmarkResult(
+        particles=sim.n, steps=steps, particle_steps_per_second=sim.n * steps / wall,
+        peak_memory_bytes=peak, memory_per_particle_bytes=(peak - baseline) / sim.n,
+        backend="numba-cpu", threads=sim.threads,
+        contacts_per_particle=2.0 * sim.contact_count / sim.n,
+        neighbor_rebuilds=sim.neighbors.builds - builds,
+        stage_seconds={k: round(v, 4) for k, v in sim.timings.items()}, wall_time_s=wall,
+    )  # fmt: skip
+
+
+def _peak_rss() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
+
+
+__all__ = ["BenchmarkResult", "run_engine_benchmark"]

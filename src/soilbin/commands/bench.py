@@ -1,0 +1,38 @@
+"""``soilbin bench engine``: the engine benchmark (particle-steps per second, peak memory)."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``bench`` group."""
+    bench = typer.Typer(help="Benchmarks.", no_args_is_help=True)
+    app.add_typer(bench, name="bench")
+
+    @bench.command("engine")
+    def engine(
+        particles: int = typer.Option(200_000, "--particles", help="particles in the bed"),
+        steps: int = typer.Option(400, "--steps", help="timed steps"),
+        threads: int | None = typer.Option(None, "--threads", help="default: all cores"),
+        as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    ) -> None:
+        """A shank entering a settled cohesive bed (Table 3 soil, 8 mm), full contact law."""
+        from soilbin.benchmark import run_engine_benchmark
+
+        result = run_engine_benchmark(
+            particles, steps, threads, progress=False if as_json else None
+        )
+        if as_json:
+            typer.echo(json.dumps(result.as_dict()))
+            return
+        typer.echo(
+            f"{result.particles} particles, {result.steps} steps, {result.threads} threads "
+            f"({result.backend}): {result.particle_steps_per_second / 1e6:.2f} M particle-steps/s; "
+            f"peak memory {result.peak_memory_bytes / 2**20:.0f} MiB "
+            f"({result.memory_per_particle_bytes:.0f} B/particle above start-up); "
+            f"{result.contacts_per_particle:.2f} contacts/particle, "
+            f"{result.neighbor_rebuilds} list rebuilds; stages {result.stage_seconds}"
+        )

@@ -1,0 +1,100 @@
+"""Tool comparison on one shared bed: the bed is prepared (or loaded) once, every tool runs on
+a copy of it, and the metrics are tabulated with relative differences against a baseline tool
+(the paper's Table 5 states them against the conventional shank)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from soilbin.config import Scenario
+from soilbin.experiments.bed import BED_FILE, load_bed, prepare_bed, save_bed
+from soilbin.experiments.subsoiling import run_subsoiling
+from soilbin.io.runfolder import is_complete, read_metrics
+from soilbin.stats import relative_difference
+
+TABLE_METRICS = (
+    ("draft_force", "Draft force", "N", 1.0),
+    ("furrow_cross_section_area", "Furrow cross-section area", "mm²", 1e6),
+    ("furrow_width", "Furrow width", "mm", 1e3),
+    ("lateral_soil_throw", "Lateral soil throw", "mm", 1e3),
+    ("ridge_height", "Ridge height", "mm", 1e3),
+    ("dislodged_particles", "Dislodged particles", "count", 1.0),
+    ("disturbed_particles", "Disturbed particles", "count", 1.0),
+    ("bulk_density_reduction_percent", "Bulk density reduction", "%", 1.0),
+    ("performance_index", "Performance index", "%/N", 1.0),
+)
+
+
+@dataclass
+class Comparison:
+    """Metrics of each tool (SI) and where its run folder is."""
+
+    baseline: str
+    metrics: dict[str, dict]
+    run_dirs: dict[str, Path]
+    bed_report: dict
+
+    def table(self) -> pd.DataFrame:
+        """The comparison table in the paper's units, with relative differences (%) against
+        the baseline tool: (tool − baseline) / baseline · 100."""
+        rows = []
+        for key, label, unit, factor in TABLE_METRICS:
+            row = {"parameter": label, "unit": unit}
+            base = self.metrics[self.baseline].get(key)
+            for tool, values in self.metrics.items():
+                value = values.get(key)
+                row[tool] = None if value is None else value * factor
+            for tool, values in self.metrics.items():
+                if tool == self.baseline:
+                    continue
+                value = values.get(key)
+                ok = value is not None and base not in (None, 0)
+                diff = relative_difference(value, base) if ok else None
+                row[f"{tool} vs {self.baseline} (%)"] = diff
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def compare_tools(
+    scenario: Scenario,
+    tools: dict[str, dict],
+    out_dir: str | Path,
+    baseline: str,
+    bed_file: str | Path | None = None,
+    progress: bool | None = None,
+) -> Comparison:
+    """Run every tool of *tools* (name → ``tool`` table overrides) on one bed into *out_dir*.
+
+    The bed is read from *bed_file*, else from ``out_dir/bed.h5`` if an earlier call left it,
+    else prepared and saved there. Finished tool runs are reused, so an interrupted comparison
+    resumes where it stopped.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bed_path = Path(bed_file) if bed_file else out_dir / BED_FILE
+    if bed_path.is_file():
+        particles, meta = load_bed(bed_path)
+        bed_report = meta["report"]
+    else:
+        particles, report = prepare_bed(scenario.bed, threads=scenario.run.threads,
+                                        progress=progress)  # fmt: skip
+        save_bed(bed_path, particles, report, scenario.bed)
+        bed_report = report.to_dict()
+        (out_dir / "bed.json").write_text(json.dumps(bed_report, indent=2))
+    metrics, run_dirs = {}, {}
+    for name, overrides in tools.items():
+        tool_scenario = scenario.model_copy(
+            update={"tool": scenario.tool.model_copy(update=overrides), "name": name}
+        )
+        run_dir = out_dir / name
+        if not is_complete(run_dir):
+            run_subsoiling(tool_scenario, particles, run_dir, progress=progress,
+                           label=f"{name} shank")  # fmt: skip
+        values, _ = read_metrics(run_dir)
+        metrics[name] = values
+        run_dirs[name] = run_dir
+    return Comparison(baseline, metrics, run_dirs, bed_report)

@@ -1,0 +1,99 @@
+"""A small but complete subsoiling pass: run folder, metrics, files, resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+from soilbin.config import parse_scenario
+from soilbin.engine.simulation import Simulation
+from soilbin.experiments.bed import prepare_bed
+from soilbin.experiments.subsoiling import build_tool, run_subsoiling
+from soilbin.io.runfolder import is_complete, read_metrics, read_time_series_csv
+
+REQUIRED = ("draft_force", "draft_force_sd", "furrow_cross_section_area", "furrow_width",
+            "lateral_soil_throw", "ridge_height", "dislodged_particles", "disturbed_particles",
+            "disturbed_fraction_by_layer", "bulk_density_before", "bulk_density_after",
+            "bulk_density_reduction_percent", "performance_index",
+            "specific_loosening_resistance")  # fmt: skip
+
+SMALL = {
+    "bed": {"length": 0.36, "width": 0.16, "depth": 0.08, "particle_diameter": 0.016,
+            "protocol": "direct", "settle_max_time": 0.6, "relax_time": 0.05},
+    "tool": {"kind": "conventional", "depth": 0.06},
+    "run": {"threads": 1, "checkpoint_interval": 0.1, "start_clearance": 0.02},
+    "analysis": {"zone_length": 0.1},
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def small():
+    scenario = parse_scenario(SMALL)
+    bed, _ = prepare_bed(scenario.bed, threads=1, progress=False)
+    return scenario, bed
+
+
+@pytest.fixture(scope="module")
+def finished(small, tmp_path_factory):
+    scenario, bed = small
+    out = tmp_path_factory.mktemp("runs") / "pass"
+    return out, run_subsoiling(scenario, bed, out, progress=False)
+
+
+def test_tool_mesh_sits_with_its_tip_at_the_origin():
+    mesh = build_tool(parse_scenario({}).tool)
+    assert mesh.is_watertight
+    assert mesh.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)
+    assert mesh.bounds[1, 0] == pytest.approx(0.0, abs=1e-9)  # nothing ahead of the tip
+
+
+def test_pass_writes_a_complete_run_folder(finished):
+    out, _ = finished
+    assert is_complete(out)
+    for name in ("scenario.toml", "metrics.json", "forces.csv", "snapshots.h5", "vtk/particles.pvd",
+                 "figures/draft_force.png", "figures/furrow_heat_map.png",
+                 "figures/surface_profile.png", "figures/layer_distribution.png"):  # fmt: skip
+        assert (out / name).is_file(), name
+    assert not (out / "checkpoint.h5").exists()
+    on_disk = json.loads((out / "metrics.json").read_text())
+    for key in REQUIRED:
+        assert key in on_disk and key in on_disk["units"]
+
+
+def test_pass_metrics_are_physical(finished):
+    out, m = finished
+    assert 5.0 < m["draft_force"] < 2000.0
+    assert m["furrow_cross_section_area"] > 0.0
+    assert m["bulk_density_after"] < m["bulk_density_before"]
+    layers = m["disturbed_fraction_by_layer"]
+    assert len(layers) == 3 and sum(layers) == pytest.approx(1.0)
+    assert layers[0] == max(layers)  # a 60 mm deep pass disturbs the top layer most
+    assert m["disturbed_particles"] > 0
+    forces = read_time_series_csv(out / "forces.csv")
+    assert np.all(np.diff(forces["tool_x_m"]) >= 0)  # the tool only moves forward
+    assert forces["draft_N"].max() > 0
+
+
+def test_interrupted_pass_resumes_to_the_same_result(small, finished, tmp_path, monkeypatch):
+    scenario, bed = small
+    _, whole = finished
+    out = tmp_path / "pass"
+    original = Simulation.run
+    calls = {"n": 0}
+
+    def interrupted(self, duration, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return original(self, duration, **kwargs)
+
+    monkeypatch.setattr(Simulation, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_subsoiling(scenario, bed, out, progress=False)
+    monkeypatch.setattr(Simulation, "run", original)
+    assert not is_complete(out)
+    resumed = run_subsoiling(scenario, bed, out, progress=False)
+    assert is_complete(out)
+    assert resumed["draft_force"] == whole["draft_force"]
+    assert resumed["disturbed_particles"] == whole["disturbed_particles"]
+    assert read_metrics(out)[0]["furrow_width"] == whole["furrow_width"]
