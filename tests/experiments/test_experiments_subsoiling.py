@@ -10,6 +10,7 @@ from soilbin.engine.simulation import Simulation
 from soilbin.experiments.bed import prepare_bed
 from soilbin.experiments.subsoiling import build_tool, run_subsoiling
 from soilbin.io.runfolder import is_complete, read_metrics, read_time_series_csv
+from soilbin.io.snapshots import read_snapshot_times
 
 REQUIRED = ("draft_force", "draft_force_sd", "furrow_cross_section_area", "furrow_width",
             "lateral_soil_throw", "ridge_height", "dislodged_particles", "disturbed_particles",
@@ -21,7 +22,8 @@ SMALL = {
     "bed": {"length": 0.36, "width": 0.16, "depth": 0.08, "particle_diameter": 0.016,
             "protocol": "direct", "settle_max_time": 0.6, "relax_time": 0.05},
     "tool": {"kind": "conventional", "depth": 0.06},
-    "run": {"threads": 1, "checkpoint_interval": 0.1, "start_clearance": 0.02},
+    "run": {"threads": 1, "checkpoint_interval": 0.1, "start_clearance": 0.02,
+            "snapshot_interval": 0.1},
     "analysis": {"zone_length": 0.1},
 }  # fmt: skip
 
@@ -55,6 +57,10 @@ def test_pass_writes_a_complete_run_folder(finished):
                  "figures/surface_profile.png", "figures/layer_distribution.png"):  # fmt: skip
         assert (out / name).is_file(), name
     assert not (out / "checkpoint.h5").exists()
+    times = read_snapshot_times(out / "snapshots.h5")
+    assert len(times) >= 4 and times[0] < 0.05 and np.all(np.diff(times) > 0)  # [0]: before
+    pvd = (out / "vtk" / "particles.pvd").read_text()
+    assert pvd.count("<DataSet") == len(times)
     on_disk = json.loads((out / "metrics.json").read_text())
     for key in REQUIRED:
         assert key in on_disk and key in on_disk["units"]
@@ -97,3 +103,5 @@ def test_interrupted_pass_resumes_to_the_same_result(small, finished, tmp_path, 
     assert resumed["draft_force"] == whole["draft_force"]
     assert resumed["disturbed_particles"] == whole["disturbed_particles"]
     assert read_metrics(out)[0]["furrow_width"] == whole["furrow_width"]
+    np.testing.assert_array_equal(read_snapshot_times(out / "snapshots.h5"),
+                                  read_snapshot_times(finished[0] / "snapshots.h5"))  # fmt: skip

@@ -3,9 +3,11 @@ recorded and measured the way the paper measures it (seed sections 2.4–2.6).
 
 The tool (share tip at its origin, travel +x) starts ``run.start_clearance`` before the bed at
 depth ``tool.depth``, moves at ``tool.speed`` and stops once its rear has passed the analysis
-zone; the soil then comes to rest for ``SETTLE_AFTER`` s before the after-state is taken. Each
-particle's peak speed during the pass is tracked (by id), and the disturbed-particle count uses
-it against the pre-tillage background speed.
+zone; the soil then comes to rest for ``SETTLE_AFTER`` s before the after-state is taken. The
+before-state is taken just before the tool touches the bed, so its velocities are the bed's
+background motion (the paper's threshold rule: the largest background speed). Each particle's
+peak speed during the pass is tracked (by id), and the disturbed-particle count compares it
+with that threshold.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from soilbin.errors import InputError
 from soilbin.experiments.bed import BED_FILE, STEEL, load_bed
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
 from soilbin.io.runfolder import run_folder, write_metrics, write_time_series_csv
+from soilbin.io.snapshots import SnapshotWriter
 
 SETTLE_AFTER = 0.15  # s of rest after the tool stops, before the after-state
 TOOL = "tool"
@@ -89,6 +92,7 @@ class PassRecord:
     contacts: np.ndarray
     particle_steps_per_second: float
     wall_time_s: float
+    tool_motion: Motion
 
 
 def _frame(p: dict, velocities=None) -> ParticleFrame:
@@ -143,7 +147,6 @@ def simulate_pass(
         threads=run.threads,
         domain=domain,
     )
-    before = _frame(sim.p)
     peak = np.zeros(int(sim.p["ids"].max()) + 1)
 
     def track_peak(s):
@@ -154,7 +157,12 @@ def simulate_pass(
 
     sim.add_recorder(track_peak, 5 * sim.dt)
     checkpoint = work_dir / "checkpoint.h5" if work_dir else None
-    if checkpoint is not None and checkpoint.is_file():
+    resuming = checkpoint is not None and checkpoint.is_file()
+    snapshots = None
+    if work_dir is not None:
+        snapshots = SnapshotWriter(work_dir / "snapshots.h5", append=resuming)
+        sim.add_recorder(lambda s: _write_snapshot(snapshots, s), run.snapshot_interval)
+    if resuming:
         arrays, meta = load_checkpoint(checkpoint)
         sim.load_state(arrays, meta["sim"])
         peak[:] = arrays["peak_speed"]
@@ -168,6 +176,13 @@ def simulate_pass(
             arrays["before_masses"],
             arrays["before_ids"],
         )
+        snapshots.discard_after(sim.time)
+    else:
+        # the background: the bed's own motion while the tool approaches, just before contact
+        sim.run(0.9 * run.start_clearance / tool.speed, progress=False)
+        before = _frame(sim.p)
+        if snapshots is not None:
+            _write_snapshot(snapshots, sim)
     total = travel_time + SETTLE_AFTER
     interval = run.checkpoint_interval
     t_wall = time.perf_counter()
@@ -195,6 +210,10 @@ def simulate_pass(
     peak_velocity = np.zeros((sim.n, 3))
     peak_velocity[:, 0] = peak[sim.p["ids"]]
     after = _frame(sim.p, peak_velocity)
+    if snapshots is not None:
+        if snapshots.last_time is None or snapshots.last_time < sim.time - 0.5 * sim.dt:
+            _write_snapshot(snapshots, sim)
+        snapshots.close()
     series = sim.forces.as_arrays()
     moving = series["time"] <= travel_time
     return PassRecord(
@@ -206,7 +225,30 @@ def simulate_pass(
         contacts=series[TOOL][moving, 6],
         particle_steps_per_second=rate,
         wall_time_s=wall,
+        tool_motion=motion,
     )
+
+
+def _write_snapshot(writer, sim) -> None:
+    p = sim.p
+    order = np.argsort(p["ids"])
+    writer.write(sim.time, p["position"][order], p["velocity"][order],
+                 p["angular_velocity"][order], p["radius"][order], p["ids"][order],
+                 p["material"][order])  # fmt: skip
+
+
+def write_paraview(folder: Path, snapshots_file: Path, mesh: trimesh.Trimesh, motion: Motion):
+    """ParaView time series of the particles and the tool from a run's ``snapshots.h5``."""
+    from soilbin.io.paraview import ParaViewWriter
+    from soilbin.io.snapshots import read_snapshots
+
+    with ParaViewWriter(folder) as vtk:
+        for snap in read_snapshots(snapshots_file):
+            vtk.write_particles(snap.time, snap.positions, snap.radii,
+                                velocities=snap.velocities, ids=snap.ids,
+                                materials=snap.materials)  # fmt: skip
+            vtk.write_mesh(TOOL, snap.time, mesh.vertices + motion.displacement(snap.time),
+                           mesh.faces)  # fmt: skip
 
 
 def soil_strength(scenario: Scenario, bulk_density: float) -> SoilStrength:
@@ -274,8 +316,6 @@ def run_subsoiling(
     (when ``run.paraview``) ``vtk/``.
     """
     from soilbin.analysis import figures
-    from soilbin.io.paraview import ParaViewWriter
-    from soilbin.io.snapshots import SnapshotWriter
 
     out_dir = Path(out_dir)
     with run_folder(out_dir, overwrite=overwrite, keep_partial_on_error=True) as work:
@@ -318,30 +358,10 @@ def run_subsoiling(
                 "contacts": record.contacts,
             },
         )
-        with SnapshotWriter(work / "snapshots.h5") as snaps:
-            for t, frame in ((0.0, record.before), (float(record.time[-1]), record.after)):
-                snaps.write(
-                    t,
-                    frame.positions,
-                    frame.velocities,
-                    np.zeros_like(frame.positions),
-                    frame.radii,
-                    frame.ids,
-                    np.zeros(frame.count, np.int32),
-                )
         if scenario.run.paraview:
             mesh = build_tool(scenario.tool)
-            with ParaViewWriter(work / "vtk") as vtk:
-                for k, (t, frame) in enumerate(
-                    ((0.0, record.before), (float(record.time[-1]), record.after))
-                ):
-                    vtk.write_particles(
-                        t, frame.positions, frame.radii, velocities=frame.velocities, ids=frame.ids
-                    )
-                    shift = np.array(
-                        [record.tool_x[0 if k == 0 else -1], 0.0, -scenario.tool.depth]
-                    )
-                    vtk.write_mesh(TOOL, t, mesh.vertices + shift, mesh.faces)
+            mesh.apply_translation((-scenario.run.start_clearance, 0.0, -scenario.tool.depth))
+            write_paraview(work / "vtk", work / "snapshots.h5", mesh, record.tool_motion)
         fig_dir = work / "figures"
         fig_dir.mkdir(exist_ok=True)
         figures.plot_draft_force(
