@@ -2,8 +2,9 @@
 with a shank driven through it at 1.34 m/s under the full contact law (HSCM + tangential
 history + linear cohesion + rolling friction).
 
-The bed is built by tiling one settled block (prepared once with the ``direct`` protocol and
-cached on disk) along x and y to the requested particle count, then relaxed briefly so the
+The bed is built by tiling one settled block (prepared once with the ``tall-fill`` protocol,
+0.7 m trimmed to 0.25 m, and cached on disk) along x and y to the requested particle count,
+then relaxed briefly so the
 seams heal; the timed steps start with the tool entering the bed.
 """
 
@@ -24,8 +25,8 @@ from soilbin.engine.walls import Motion, TriangleMesh, box_walls
 from soilbin.errors import InputError
 from soilbin.experiments.bed import STEEL, load_bed, prepare_bed, save_bed
 
-TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, protocol="direct",
-                 settle_max_time=1.0, relax_time=0.05, seed=1)  # fmt: skip
+TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, protocol="tall-fill",
+                 fill_height=0.7, settle_max_time=1.5, relax_time=0.05, seed=1)  # fmt: skip
 
 
 @dataclass
@@ -58,7 +59,7 @@ def _cache_dir() -> Path:
 
 def settled_tile(progress: bool | None = None) -> Particles:
     """The settled block the benchmark bed is tiled from (cached after the first call)."""
-    path = _cache_dir() / "benchmark_tile_v1.h5"
+    path = _cache_dir() / "benchmark_tile_v2.h5"
     if path.is_file():
         return load_bed(path)[0]
     particles, report = prepare_bed(TILE, progress=progress)

@@ -81,6 +81,9 @@ class BedConfig(_Model):
     size_min: float = Field(0.95, gt=0)
     size_max: float = Field(1.05, gt=0)
     protocol: Literal["tall-fill", "surcharge", "direct"] = "tall-fill"
+    fill_solid_fraction: float = Field(
+        0.3, gt=0, le=0.37, description="of the random fill (random addition jams near 0.38)"
+    )
     fill_height: float = Field(0.9, gt=0, description="m, tall-fill protocol")
     surcharge_fill_height: float = Field(0.6, gt=0, description="m")
     surcharge_stress: float = Field(3750.0, ge=0, description="Pa")

@@ -113,15 +113,15 @@ def test_history_follows_its_pair_across_a_rebuild_and_flips_with_its_orientatio
     radius = np.full(3, 0.004)
     nl = NeighborList(capacity=4, skin=0.001)
     order = nl.rebuild(x, radius, np.full(3, -1))
-    assert order.tolist() == [0, 1, 2] and nl.count.tolist() == [1, 0, 0]
-    nl.delta0[0, 0] = 7e-5
-    nl.spring[0, 0] = [1e-6, 2e-6, 3e-6]
+    assert order.tolist() == [0, 1, 2] and nl.row_lengths().tolist() == [1, 0, 0]
+    nl.delta0[0] = 7e-5
+    nl.spring[0] = [1e-6, 2e-6, 3e-6]
     # the pair swaps sides: particle 1 is now left of particle 0
     swapped = np.array([[0.0079, 0, 0], [0.0, 0, 0], far])
     order = nl.rebuild(swapped, radius, np.arange(3))
     assert order.tolist() == [1, 0, 2]
-    assert nl.delta0[0, 0] == 7e-5
-    np.testing.assert_array_equal(nl.spring[0, 0], [-1e-6, -2e-6, -3e-6])
+    assert nl.delta0[0] == 7e-5
+    np.testing.assert_array_equal(nl.spring[0], [-1e-6, -2e-6, -3e-6])
 
 
 def test_rebuilding_every_step_gives_the_same_trajectory(settled_bed):

@@ -17,7 +17,7 @@ from soilbin.engine.options import FASTMATH
 
 @njit(cache=True, fastmath=FASTMATH)
 def _pair_rows(
-    lo, hi, x, v, w, radius, mass, material, nbr, count, hd0, hxi, force, torque, mroll,
+    lo, hi, x, v, w, radius, mass, material, start, nbr, hd0, hxi, force, torque, mroll,
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net,
 ):  # fmt: skip
     contacts = 0
@@ -25,18 +25,18 @@ def _pair_rows(
         ri = radius[i]
         mi_ = mass[i]
         ai_mat = material[i]
-        for k in range(count[i]):
-            j = nbr[i, k]
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
             dz = x[j, 2] - x[i, 2]
             rsum = ri + radius[j]
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rsum * rsum:
-                hd0[i, k] = 0.0
-                hxi[i, k, 0] = 0.0
-                hxi[i, k, 1] = 0.0
-                hxi[i, k, 2] = 0.0
+                hd0[k] = 0.0
+                hxi[k, 0] = 0.0
+                hxi[k, 1] = 0.0
+                hxi[k, 2] = 0.0
                 continue
             contacts += 1
             d = np.sqrt(d2)
@@ -58,15 +58,15 @@ def _pair_rows(
             vcz = v[i, 2] - v[j, 2] + (sx * ny - sy * nx)
             bj = material[j]
             fnet, ftx, fty, ftz, d0n, xx, xy, xz, flim = soil_contact(
-                delta, nx, ny, nz, vcx, vcy, vcz, hd0[i, k], hxi[i, k, 0], hxi[i, k, 1],
-                hxi[i, k, 2], r_star, m_star, 2.0 * r_star, k1r[ai_mat, bj], inv_e2[ai_mat, bj],
+                delta, nx, ny, nz, vcx, vcy, vcz, hd0[k], hxi[k, 0], hxi[k, 1],
+                hxi[k, 2], r_star, m_star, 2.0 * r_star, k1r[ai_mat, bj], inv_e2[ai_mat, bj],
                 ktf[ai_mat, bj], damp[ai_mat, bj], mu_s[ai_mat, bj], coh[ai_mat, bj], dt,
                 coh_version, dashpot, use_net,
             )  # fmt: skip
-            hd0[i, k] = d0n
-            hxi[i, k, 0] = xx
-            hxi[i, k, 1] = xy
-            hxi[i, k, 2] = xz
+            hd0[k] = d0n
+            hxi[k, 0] = xx
+            hxi[k, 1] = xy
+            hxi[k, 2] = xz
             fx = -fnet * nx + ftx
             fy = -fnet * ny + fty
             fz = -fnet * nz + ftz
@@ -94,7 +94,7 @@ def _pair_rows(
 
 @njit(parallel=True, cache=True)
 def _pair_phase(
-    phase, chunk, x, v, w, radius, mass, material, nbr, count, hd0, hxi, force, torque, mroll,
+    phase, chunk, x, v, w, radius, mass, material, start, nbr, hd0, hxi, force, torque, mroll,
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net,
 ):  # fmt: skip
     n = x.shape[0]
@@ -104,7 +104,7 @@ def _pair_phase(
     for t in prange(ntasks):
         c = 2 * t + phase
         found[t] = _pair_rows(
-            c * chunk, min(n, (c + 1) * chunk), x, v, w, radius, mass, material, nbr, count,
+            c * chunk, min(n, (c + 1) * chunk), x, v, w, radius, mass, material, start, nbr,
             hd0, hxi, force, torque, mroll, k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt,
             coh_version, dashpot, use_net,
         )  # fmt: skip
@@ -139,7 +139,7 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads) -> int:
     chunk = chunk_length(n, nl.max_index_distance, threads)
     args = (
         p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"],
-        p["material"], nl.nbr, nl.count, nl.delta0, nl.spring, p["force"], p["torque"],
+        p["material"], nl.start, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"],
         p["rolling"], tables["k1_per_radius"], tables["inv_e2"], tables["kt_factor"],
         tables["damping"], tables["mu_s"], tables["mu_r"], tables["cohesion"], dt,
         options.cohesion_code, options.normal_dashpot, options.limits_use_net_force,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from soilbin.engine.geometry_kernels import build_triangle_grid, geometry_forces
+from soilbin.engine.state import take_rows
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
 
@@ -20,7 +21,7 @@ class GeometryContacts:
         Geometry contacts one particle may have at once; overflow raises naming it.
     """
 
-    def __init__(self, geometries, capacity: int = 12):
+    def __init__(self, geometries, capacity: int = 6):
         names = [g.name for g in geometries]
         if len(set(names)) != len(names):
             raise InputError("geometries", names, "unique names")
@@ -51,10 +52,12 @@ class GeometryContacts:
 
     def reorder(self, order: np.ndarray) -> None:
         """Apply the particles' new-to-old permutation (or selection) to the history."""
-        self.key = np.ascontiguousarray(self.key[order])
-        self.delta0 = np.ascontiguousarray(self.delta0[order])
-        self.spring = np.ascontiguousarray(self.spring[order])
-        self.count = np.ascontiguousarray(self.count[order])
+        self.key = take_rows(self.key, order)
+        self.delta0 = take_rows(self.delta0, order)
+        self.spring = take_rows(self.spring.reshape(len(self.spring), -1), order).reshape(
+            -1, self.capacity, 3
+        )
+        self.count = take_rows(self.count, order)
 
     def _arrays(self, t: float, r_max: float):
         g = len(self.geometries)

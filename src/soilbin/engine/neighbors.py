@@ -3,9 +3,11 @@
 At every rebuild the particles are reordered by cell (a counting sort, the slowest-varying
 axis being the longest one), which keeps neighbours close in memory and bounds the index
 distance D between any two listed neighbours. The list is a *half* list: row i holds the
-neighbours j > i, within R_i + R_j + skin, in a fixed capacity per particle. Its history
-(plastic overlap, tangential spring) sits in the same slots and is matched to the old list by
-pair on every rebuild, flipping the spring's sign when the pair's orientation flips.
+neighbours j > i within R_i + R_j + skin, at most ``capacity`` of them (more raises an error
+naming the capacity). Rows are stored compressed (CSR: ``start[i]:start[i+1]``), so memory
+follows the real neighbour count, not the capacity. The history (plastic overlap, tangential
+spring) sits beside each entry and is matched to the old list by pair on every rebuild,
+flipping the spring's sign when the pair's orientation flips.
 """
 
 from __future__ import annotations
@@ -90,9 +92,9 @@ def sort_by_cell(position, cell_size):
 
 
 @njit(parallel=True, cache=True)
-def _build_half_list(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, nbr, count):
+def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, count):
     n = x.shape[0]
-    cap = nbr.shape[1]
+    cap = slots.shape[1]
     d0 = dims[axis_order[0]]
     d1 = dims[axis_order[1]]
     d2 = dims[axis_order[2]]
@@ -112,86 +114,107 @@ def _build_half_list(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start
                         cut = radius[i] + radius[j] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
                             if cnt < cap:
-                                nbr[i, cnt] = j
+                                slots[i, cnt] = j
                             cnt += 1
         count[i] = cnt
 
 
 @njit(parallel=True, cache=True)
-def _carry_history(nbr, count, source, old_nbr, old_count, old_d0, old_xi, d0, xi):
-    n = nbr.shape[0]
+def _compact(slots, count, start, nbr):
+    for i in prange(count.shape[0]):
+        at = start[i]
+        for k in range(count[i]):
+            nbr[at + k] = slots[i, k]
+
+
+@njit(parallel=True, cache=True)
+def _carry_history(start, nbr, source, old_start, old_nbr, old_d0, old_xi, d0, xi):
+    n = start.shape[0] - 1
     for i in prange(n):
         oi = source[i]
-        for k in range(count[i]):
-            oj = source[nbr[i, k]]
-            d0[i, k] = 0.0
-            xi[i, k, 0] = 0.0
-            xi[i, k, 1] = 0.0
-            xi[i, k, 2] = 0.0
+        for e in range(start[i], start[i + 1]):
+            oj = source[nbr[e]]
+            d0[e] = 0.0
+            xi[e, 0] = 0.0
+            xi[e, 1] = 0.0
+            xi[e, 2] = 0.0
             if oi < 0 or oj < 0:
                 continue
             found = False
-            for m in range(old_count[oi]):
-                if old_nbr[oi, m] == oj:
-                    d0[i, k] = old_d0[oi, m]
-                    xi[i, k, 0] = old_xi[oi, m, 0]
-                    xi[i, k, 1] = old_xi[oi, m, 1]
-                    xi[i, k, 2] = old_xi[oi, m, 2]
+            for m in range(old_start[oi], old_start[oi + 1]):
+                if old_nbr[m] == oj:
+                    d0[e] = old_d0[m]
+                    xi[e, 0] = old_xi[m, 0]
+                    xi[e, 1] = old_xi[m, 1]
+                    xi[e, 2] = old_xi[m, 2]
                     found = True
                     break
             if not found:
-                for m in range(old_count[oj]):
-                    if old_nbr[oj, m] == oi:
-                        d0[i, k] = old_d0[oj, m]
-                        xi[i, k, 0] = -old_xi[oj, m, 0]
-                        xi[i, k, 1] = -old_xi[oj, m, 1]
-                        xi[i, k, 2] = -old_xi[oj, m, 2]
+                for m in range(old_start[oj], old_start[oj + 1]):
+                    if old_nbr[m] == oi:
+                        d0[e] = old_d0[m]
+                        xi[e, 0] = -old_xi[m, 0]
+                        xi[e, 1] = -old_xi[m, 1]
+                        xi[e, 2] = -old_xi[m, 2]
                         break
 
 
 @njit(parallel=True, cache=True)
-def _max_index_distance(nbr, count):
-    n = nbr.shape[0]
-    best = np.zeros(n, np.int64)
+def _max_index_distance(start, nbr):
+    n = start.shape[0] - 1
+    best = np.zeros(max(n, 1), np.int64)
     for i in prange(n):
         m = 0
-        for k in range(count[i]):
-            d = nbr[i, k] - i
+        for e in range(start[i], start[i + 1]):
+            d = nbr[e] - i
             if d > m:
                 m = d
         best[i] = m
-    return best.max() if n else 0
+    return best.max()
 
 
 class NeighborList:
-    """Half Verlet list with per-pair contact history in fixed slots.
+    """Half Verlet list (CSR rows) with per-pair contact history.
 
     Parameters
     ----------
     capacity : int
-        Neighbour slots per particle (j > i within R_i + R_j + skin). Overflow raises
+        Most neighbours j > i within R_i + R_j + skin one particle may have. Overflow raises
         :class:`~soilbin.errors.CapacityError` naming this capacity; history is never dropped.
     skin : float
         Verlet skin, m. The list is rebuilt once some particle has moved more than skin / 2.
+
+    Attributes
+    ----------
+    start : ndarray of int64 (N + 1,)
+        Row i is ``nbr[start[i]:start[i + 1]]``.
+    nbr, delta0, spring : ndarray
+        Neighbour index (int32), plastic overlap (m) and tangential spring (m, (E, 3)) of
+        each entry.
 
     Examples
     --------
     >>> nl = NeighborList(capacity=8, skin=0.001)
     >>> x = np.array([[0.0, 0, 0], [0.0079, 0, 0], [0.1, 0, 0]])
     >>> order = nl.rebuild(x, np.full(3, 0.004), np.arange(3))
-    >>> nl.count.tolist()
+    >>> nl.row_lengths().tolist()
     [1, 0, 0]
     """
 
     def __init__(self, capacity: int = 24, skin: float = 0.0008):
         self.capacity = int(capacity)
         self.skin = float(skin)
-        self.nbr = np.zeros((0, self.capacity), np.int32)
-        self.count = np.zeros(0, np.int64)
-        self.delta0 = np.zeros((0, self.capacity))
-        self.spring = np.zeros((0, self.capacity, 3))
+        self.start = np.zeros(1, np.int64)
+        self.nbr = np.zeros(0, np.int32)
+        self.delta0 = np.zeros(0)
+        self.spring = np.zeros((0, 3))
         self.max_index_distance = 0
         self.builds = 0
+        self._slots = np.zeros((0, self.capacity), np.int32)
+
+    def row_lengths(self) -> np.ndarray:
+        """Number of listed neighbours of each particle."""
+        return np.diff(self.start)
 
     def rebuild(self, position, radius, source):
         """Sort by cell and rebuild the list; return the new-to-old permutation.
@@ -211,13 +234,14 @@ class NeighborList:
             The caller must reorder every per-particle array with ``a[order]``.
         """
         cell = 2.0 * float(radius.max()) + self.skin
-        order, (lo, inv, dims, axis_order, start) = sort_by_cell(position, cell)
+        order, (lo, inv, dims, axis_order, cell_start) = sort_by_cell(position, cell)
         x = np.ascontiguousarray(position[order])
         r = np.ascontiguousarray(radius[order])
         n = len(r)
-        nbr = np.empty((n, self.capacity), np.int32)
+        if self._slots.shape[0] < n:
+            self._slots = np.empty((int(n * 1.1) + 16, self.capacity), np.int32)
         count = np.empty(n, np.int64)
-        _build_half_list(x, r, self.skin, lo, inv, dims, axis_order, start, nbr, count)
+        _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
         if n and count.max() > self.capacity:
             worst = int(count.argmax())
             raise CapacityError(
@@ -225,30 +249,32 @@ class NeighborList:
                 f"{int(count[worst])} neighbours within R_i + R_j + skin; raise "
                 f"neighbor_capacity (or reduce the skin, {self.skin} m)"
             )
-        d0 = np.empty((n, self.capacity))
-        xi = np.empty((n, self.capacity, 3))
-        _carry_history(
-            nbr, count, np.ascontiguousarray(source[order]), self.nbr, self.count,
-            self.delta0, self.spring, d0, xi,
-        )  # fmt: skip
-        self.nbr, self.count, self.delta0, self.spring = nbr, count, d0, xi
-        self.max_index_distance = int(_max_index_distance(nbr, count))
+        start = np.zeros(n + 1, np.int64)
+        np.cumsum(count, out=start[1:])
+        nbr = np.empty(int(start[-1]), np.int32)
+        _compact(self._slots, count, start, nbr)
+        d0 = np.empty(len(nbr))
+        xi = np.empty((len(nbr), 3))
+        _carry_history(start, nbr, np.ascontiguousarray(source[order]), self.start, self.nbr,
+                       self.delta0, self.spring, d0, xi)  # fmt: skip
+        self.start, self.nbr, self.delta0, self.spring = start, nbr, d0, xi
+        self.max_index_distance = int(_max_index_distance(start, nbr))
         self.builds += 1
         return order
 
     def arrays(self) -> dict[str, np.ndarray]:
         """List and history arrays by name (for checkpoints)."""
         return {
+            "nbr_start": self.start,
             "nbr": self.nbr,
-            "nbr_count": self.count,
             "nbr_delta0": self.delta0,
             "nbr_spring": self.spring,
         }
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Restore what :meth:`arrays` returned."""
+        self.start = np.ascontiguousarray(arrays["nbr_start"])
         self.nbr = np.ascontiguousarray(arrays["nbr"])
-        self.count = np.ascontiguousarray(arrays["nbr_count"])
         self.delta0 = np.ascontiguousarray(arrays["nbr_delta0"])
         self.spring = np.ascontiguousarray(arrays["nbr_spring"])
-        self.max_index_distance = int(_max_index_distance(self.nbr, self.count))
+        self.max_index_distance = int(_max_index_distance(self.start, self.nbr))

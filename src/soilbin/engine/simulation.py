@@ -21,13 +21,15 @@ from soilbin.engine.geometry_contacts import GeometryContacts
 from soilbin.engine.integrate import drift, half_kick
 from soilbin.engine.neighbors import NeighborList
 from soilbin.engine.options import ContactOptions
-from soilbin.engine.state import Particles
+from soilbin.engine.state import Particles, take_rows
 from soilbin.engine.timestep import choose_time_step
 from soilbin.errors import InputError
 from soilbin.materials import MaterialTable
 
-_PARTICLE_KEYS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
-                  "material", "ids", "force", "torque", "rolling", "x_build")  # fmt: skip
+_STATE_KEYS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
+               "material", "ids")  # fmt: skip
+_SCRATCH_KEYS = ("force", "torque", "rolling", "x_build")  # recomputed after every rebuild
+_PARTICLE_KEYS = _STATE_KEYS + _SCRATCH_KEYS
 
 
 @dataclass
@@ -100,7 +102,7 @@ class Simulation:
         threads: int | None = None,
         skin: float | None = None,
         neighbor_capacity: int = 24,
-        geometry_capacity: int = 12,
+        geometry_capacity: int = 6,
         domain=None,
         steps_per_contact_period: float = 20.0,
     ):
@@ -178,8 +180,8 @@ class Simulation:
         removed = self.n - len(keep)
         if removed == 0:
             return 0
-        for k in _PARTICLE_KEYS:
-            self.p[k] = np.ascontiguousarray(self.p[k][keep])
+        for k in _STATE_KEYS:
+            self.p[k] = take_rows(self.p[k], keep)
         self.geometry.reorder(keep)
         self._rebuild(keep.astype(np.int64))
         self._compute_forces_after_change()
@@ -189,7 +191,9 @@ class Simulation:
         """Remove particles whose centre lies above height *z* (m)."""
         return self.delete_particles(self.p["position"][:, 2] > z)
 
-    def _rebuild(self, source) -> None:
+    def _rebuild(self, source, keep_forces: bool = True) -> None:
+        """Rebuild the list and reorder the particle state; the force accumulators follow
+        unless *keep_forces* is False (inside a step they are about to be recomputed)."""
         t0 = _time.perf_counter()
         if self.domain is not None and self.n:
             lo, hi = self.domain
@@ -197,17 +201,20 @@ class Simulation:
             if not inside.all():
                 keep = np.flatnonzero(inside)
                 self.lost_particles += self.n - len(keep)
-                for k in _PARTICLE_KEYS:
-                    if k in self.p:
-                        self.p[k] = np.ascontiguousarray(self.p[k][keep])
+                for k in _PARTICLE_KEYS if keep_forces else _STATE_KEYS:
+                    self.p[k] = take_rows(self.p[k], keep)
                 self.geometry.reorder(keep)
                 source = np.asarray(source)[keep]
         if self.n:
             order = self.neighbors.rebuild(self.p["position"], self.p["radius"], np.asarray(source))
-            for k in _PARTICLE_KEYS:
-                if k in self.p:
-                    self.p[k] = np.ascontiguousarray(self.p[k][order])
+            for k in _PARTICLE_KEYS[:-1] if keep_forces else _STATE_KEYS:
+                self.p[k] = take_rows(self.p[k], order)
             self.geometry.reorder(order)
+        n = self.n
+        if len(self.p.get("force", ())) != n:
+            self.p["force"] = np.zeros((n, 3))
+            self.p["torque"] = np.zeros((n, 3))
+            self.p["rolling"] = np.zeros(n)
         self.p["x_build"] = self.p["position"].copy()
         self.timings["neighbors"] += _time.perf_counter() - t0
 
@@ -249,7 +256,7 @@ class Simulation:
         self.time += self.dt
         self.steps += 1
         if moved2 > (0.5 * self.neighbors.skin) ** 2:
-            self._rebuild(np.arange(self.n, dtype=np.int64))
+            self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces=False)
         self._compute_forces()
         t0 = _time.perf_counter()
         self._half_kick()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit, prange
 
 from soilbin.errors import InputError
 
@@ -107,3 +108,36 @@ class Particles:
         w = self.angular_velocity
         rot = 0.5 * np.sum(self.inertia * np.einsum("ij,ij->i", w, w))
         return float(trans + rot)
+
+
+@njit(parallel=True, cache=True)
+def _take1(a, index, out):
+    for i in prange(index.shape[0]):
+        out[i] = a[index[i]]
+
+
+@njit(parallel=True, cache=True)
+def _take2(a, index, out):
+    for i in prange(index.shape[0]):
+        for k in range(a.shape[1]):
+            out[i, k] = a[index[i], k]
+
+
+def take_rows(a: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``a[index]`` for 1-D or 2-D arrays, gathered on all threads (a reorder at every
+    neighbour-list rebuild).
+
+    Examples
+    --------
+    >>> take_rows(np.array([[1.0, 2], [3, 4]]), np.array([1, 0])).tolist()
+    [[3.0, 4.0], [1.0, 2.0]]
+    """
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    out = np.empty((len(index), *a.shape[1:]), a.dtype)
+    if a.ndim == 1:
+        _take1(a, index, out)
+    elif a.ndim == 2:
+        _take2(np.ascontiguousarray(a), index, out)
+    else:
+        out = np.ascontiguousarray(a[index])
+    return out

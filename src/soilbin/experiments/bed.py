@@ -176,6 +176,7 @@ def prepare_bed(
     particles = fill_box(
         lo, hi, bed.particle_diameter, soil.particle_density, 0, bed.size_distribution,
         (bed.size_min, bed.size_max), seed=bed.seed, method="random",
+        solid_fraction=bed.fill_solid_fraction,
     )  # fmt: skip
     walls = box_walls(lo, hi + np.array([0, 0, 0.5 * fill_top]), STEEL)
     plate = None
