@@ -93,26 +93,34 @@ def test_base_scenario_file_is_read_relative_to_the_study(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("stem", "runs", "beds", "setting"),
+    ("stem", "runs", "beds", "axis", "demo", "paper"),
     [
-        ("compare_shanks", 6, 3, ("tool.kind", ["bioinspired", "conventional"])),
-        ("rake_sweep", 12, 3, ("tool.rake_angle_deg", [15, 25, 35, 45])),
-        ("depth_sweep", 15, 3, ("tool.depth", [0.05, 0.1, 0.15, 0.2, 0.25])),
+        ("compare_shanks", 6, 3, "tool.kind", ["bioinspired", "conventional"],
+         ["bioinspired", "conventional"]),
+        ("rake_sweep", 12, 3, "tool.rake_angle_deg", [15, 25, 35, 45], [15, 25, 35, 45]),
+        ("depth_sweep", 15, 3, "tool.depth", [0.03, 0.06, 0.09, 0.12, 0.14],
+         [0.05, 0.1, 0.15, 0.2, 0.25]),
     ],
-)
-def test_example_studies_expand_at_demo_and_paper_size(stem, runs, beds, setting):
-    for suffix, length, diameter in (("", 0.5, 0.025), ("_paper", 2.0, 0.008)):
+)  # fmt: skip
+def test_example_studies_expand_at_demo_and_paper_size(stem, runs, beds, axis, demo, paper):
+    from soilbin.config import parse_scenario
+
+    for suffix, length, diameter, values in (("", 1.0, 0.012, demo), ("_paper", 2.0, 0.008, paper)):
         study = load_study(EXAMPLES / f"{stem}{suffix}.toml")
         assert (len(study.runs), len(study.beds)) == (runs, beds)
-        assert study.axes[setting[0]] == setting[1]
+        assert study.axes[axis] == values
         bed = study.runs[0].scenario["bed"]
         assert (bed["length"], bed["particle_diameter"]) == (length, diameter)
         assert study.runs[0].scenario["tool"]["speed"] == 1.34
         assert study.baseline
+        for run in study.runs:  # every run is a valid soil-bin scenario
+            parse_scenario(run.scenario)
 
 
 def test_example_sweeps_hold_the_other_setting_fixed():
     rake = load_study(EXAMPLES / "rake_sweep.toml")
+    assert {r.scenario["tool"]["depth"] for r in rake.runs} == {0.14}
+    rake = load_study(EXAMPLES / "rake_sweep_paper.toml")
     assert {r.scenario["tool"]["depth"] for r in rake.runs} == {0.25}
     depth = load_study(EXAMPLES / "depth_sweep.toml")
     assert {r.scenario["tool"]["rake_angle_deg"] for r in depth.runs} == {35}

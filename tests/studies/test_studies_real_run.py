@@ -1,0 +1,54 @@
+"""A study with the real bed preparer and soil-bin run (tiny bed), then its report."""
+
+import pytest
+
+from soilbin.cli import main
+
+STUDY = """
+name = "tiny_compare"
+
+[base.tool]
+kind = "bioinspired"
+depth = 0.06
+
+[base.bed]
+seed = 1
+length = 0.36
+width = 0.16
+depth = 0.08
+particle_diameter = 0.016
+protocol = "direct"
+settle_max_time = 0.6
+relax_time = 0.05
+
+[base.run]
+threads = 1
+paraview = false
+start_clearance = 0.02
+
+[base.analysis]
+zone_length = 0.1
+
+[axes]
+"tool.kind" = ["bioinspired", "conventional"]
+
+[baseline]
+"tool.kind" = "conventional"
+"""
+
+
+def test_a_study_of_real_runs_shares_its_bed_and_reports(tmp_path, capsys):
+    study = tmp_path / "study.toml"
+    study.write_text(STUDY)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as caught:
+        main(["study", str(study), "--out", str(out), "--scheduler", "synchronous",
+              "--no-progress"])  # fmt: skip
+    assert caught.value.code == 0
+    assert "2 runs; 0 already done, 0 recovered, 2 done now, 0 failed" in capsys.readouterr().out
+    assert len(list((out / "beds").iterdir())) == 1  # one bed for both tools
+    with pytest.raises(SystemExit) as caught:
+        main(["report", str(out)])
+    assert caught.value.code in (0, None)
+    html = (out / "report.html").read_text()
+    assert "draft_force" in html and "conventional" in html
