@@ -173,9 +173,10 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     return validate(Scenario, data, source)
 
 
-def validate(model: type[BaseModel], data: dict, prefix: str = ""):
+def validate(model: type[BaseModel], data: dict, prefix: str = "", nested: bool = True):
     """Validate *data* into *model*; the first bad field becomes an :class:`InputError` whose
-    name is the dotted path (after *prefix*, if the model is not a whole scenario).
+    name is the dotted path — after *prefix* when *nested* (a table of a scenario, such as
+    ``bed``); otherwise *prefix* only names an error of the whole model.
 
     Examples
     --------
@@ -190,7 +191,7 @@ def validate(model: type[BaseModel], data: dict, prefix: str = ""):
         if isinstance(original, InputError):
             raise InputError(original.field, original.value, original.allowed) from None
         path = [str(p) for p in err["loc"]]
-        if prefix and model is not Scenario:
+        if prefix and nested and model is not Scenario:
             path = [prefix, *path]
         field = ".".join(path) or prefix or "input"
         value = err.get("input")

@@ -39,13 +39,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy import stats
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from soilbin.config import SoilConfig
+from soilbin.config import SoilConfig, validate
 from soilbin.errors import InputError
 
 STEEL = 1  # material index of the pipe, cap and floor in SoilConfig.material_table()
@@ -109,7 +109,8 @@ class ReposeScenario(_Model):
 
 
 def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
-    """Validate *data* into *model*; raise :class:`InputError` naming the first bad field.
+    """Validate *data* into *model*; raise :class:`InputError` naming the first bad field
+    (:func:`soilbin.config.validate`; *source* names a model-level error).
 
     Examples
     --------
@@ -120,21 +121,7 @@ def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
     ...
     soilbin.errors.InputError: test.lift_speed = -1 is not allowed: must be greater than 0
     """
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        original = err.get("ctx", {}).get("error")
-        if isinstance(original, InputError):
-            raise InputError(original.field, original.value, original.allowed) from None
-        name = ".".join(str(p) for p in err["loc"]) or source
-        value = err.get("input")
-        if isinstance(value, dict):
-            value = "{...}"
-        allowed = err["msg"].removeprefix("Input should be ")
-        if err["type"] == "extra_forbidden":
-            allowed = "a known field (not an extra one)"
-        raise InputError(name, value, allowed) from None
+    return validate(model, data, source, nested=False)
 
 
 def load_model_file(model: type[BaseModel], path: str | Path):
