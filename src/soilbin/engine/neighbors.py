@@ -37,13 +37,13 @@ def grid_layout(position, cell_size):
     return lo, dims, order
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def _cell_keys(x, lo, inv_cell, dims, order):
     n = x.shape[0]
     keys = np.empty(n, np.int64)
     d1 = dims[order[1]]
     d2 = dims[order[2]]
-    for i in range(n):
+    for i in prange(n):
         c0 = min(max(int((x[i, order[0]] - lo[order[0]]) * inv_cell), 0), dims[order[0]] - 1)
         c1 = min(max(int((x[i, order[1]] - lo[order[1]]) * inv_cell), 0), d1 - 1)
         c2 = min(max(int((x[i, order[2]] - lo[order[2]]) * inv_cell), 0), d2 - 1)
@@ -103,9 +103,11 @@ def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, 
         c1 = min(max(int((x[i, axis_order[1]] - lo[axis_order[1]]) * inv_cell), 0), d1 - 1)
         c2 = min(max(int((x[i, axis_order[2]] - lo[axis_order[2]]) * inv_cell), 0), d2 - 1)
         cnt = 0
-        for a in range(max(c0 - 1, 0), min(c0 + 2, d0)):
-            for b in range(max(c1 - 1, 0), min(c1 + 2, d1)):
-                for c in range(max(c2 - 1, 0), min(c2 + 2, d2)):
+        # cells of smaller key hold only particles j < i: visit the forward half and our own
+        for a in range(c0, min(c0 + 2, d0)):
+            for b in range(max(c1 - 1, 0) if a > c0 else c1, min(c1 + 2, d1)):
+                low_c = c2 if (a == c0 and b == c1) else max(c2 - 1, 0)
+                for c in range(low_c, min(c2 + 2, d2)):
                     key = (a * d1 + b) * d2 + c
                     for j in range(max(cell_start[key], i + 1), cell_start[key + 1]):
                         dx = x[j, 0] - x[i, 0]
