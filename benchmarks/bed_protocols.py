@@ -2,10 +2,12 @@
 
 Prepares the demo's bed (examples/demo.toml: 1.0 × 0.4 × 0.15 m, 12 mm particles) twice —
 ``tall-fill`` (filled 0.54 m, the paper's 0.9 m / 0.25 m ratio, settled, trimmed) and
-``surcharge`` (filled 0.34 m, pressed with 3 kPa, lifted, trimmed) — then pulls the
+``surcharge`` (filled 0.34 m, pressed with ``--surcharge-stress``, default 3 kPa, lifted,
+trimmed) — then pulls the
 conventional shank through each (0.12 m, 1.34 m/s, 35°) and prints one JSON object.
 
     python benchmarks/bed_protocols.py --out runs/bed_protocols [--surcharge-bed demo/bed.h5]
+        [--surcharge-stress 3000]
 """
 
 from __future__ import annotations
@@ -26,13 +28,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--surcharge-bed", type=Path, help="reuse the demo's bed.h5")
+    parser.add_argument("--surcharge-stress", type=float, default=3000.0, help="Pa")
     args = parser.parse_args()
     base = tomllib.loads((Path(__file__).parents[1] / "examples" / "demo.toml").read_text())
     base["tool"]["kind"] = "conventional"
     result = {}
     for protocol, overrides in (
         ("tall-fill", {"protocol": "tall-fill", "fill_height": 0.54}),
-        ("surcharge", {}),
+        ("surcharge", {"surcharge_stress": args.surcharge_stress}),
     ):
         data = json.loads(json.dumps(base))
         data["bed"].update(overrides)

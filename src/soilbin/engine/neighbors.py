@@ -203,7 +203,7 @@ class NeighborList:
     [1, 0, 0]
     """
 
-    def __init__(self, capacity: int = 24, skin: float = 0.0008):
+    def __init__(self, capacity: int = 40, skin: float = 0.0008):
         self.capacity = int(capacity)
         self.skin = float(skin)
         self.start = np.zeros(1, np.int64)

@@ -101,7 +101,7 @@ class Simulation:
         options: ContactOptions | None = None,
         threads: int | None = None,
         skin: float | None = None,
-        neighbor_capacity: int = 24,
+        neighbor_capacity: int = 40,
         geometry_capacity: int = 6,
         domain=None,
         steps_per_contact_period: float = 20.0,
