@@ -35,15 +35,28 @@ def half_kick(v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
 
 
 @njit(parallel=True, cache=True)
-def drift(x, v, dt, x_build, force, torque, mroll, nchunks):
-    """x += Δt v; zero the force accumulators; return the largest squared displacement since
-    the last neighbour-list build, m²."""
+def kick_drift(x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_build, nchunks):
+    """The first half of a Verlet step in one pass: v += ½Δt (F/m + g), ω likewise (with
+    rolling resistance), x += Δt v; zero the force accumulators; return the largest squared
+    displacement since the last neighbour-list build, m²."""
     n = x.shape[0]
+    half_dt = 0.5 * dt
     size = (n + nchunks - 1) // nchunks
     worst = np.zeros(nchunks)
     for c in prange(nchunks):
         m = 0.0
         for i in range(c * size, min(n, (c + 1) * size)):
+            inv_m = 1.0 / mass[i]
+            v[i, 0] += half_dt * (force[i, 0] * inv_m + gx)
+            v[i, 1] += half_dt * (force[i, 1] * inv_m + gy)
+            v[i, 2] += half_dt * (force[i, 2] * inv_m + gz)
+            inv_i = 1.0 / inertia[i]
+            wx = w[i, 0] + half_dt * torque[i, 0] * inv_i
+            wy = w[i, 1] + half_dt * torque[i, 1] * inv_i
+            wz = w[i, 2] + half_dt * torque[i, 2] * inv_i
+            w[i, 0], w[i, 1], w[i, 2] = apply_rolling_resistance(
+                wx, wy, wz, mroll[i], inertia[i], half_dt
+            )
             x[i, 0] += dt * v[i, 0]
             x[i, 1] += dt * v[i, 1]
             x[i, 2] += dt * v[i, 2]

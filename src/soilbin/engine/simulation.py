@@ -1,8 +1,9 @@
 """The simulation loop: ``step = neighbours → forces → geometry → integrate``, with time-series
 recorders, snapshot callbacks, timed events, particle deletion and checkpoint state.
 
-A step is velocity Verlet: half kick with F(t), drift, move the geometry, rebuild the list if
-some particle moved more than half the skin, compute F(t + Δt), half kick.
+A step is velocity Verlet: half kick with F(t) and drift (one pass over the particles), move
+the geometry, rebuild the list if some particle moved more than half the skin, compute
+F(t + Δt), half kick.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 
 from soilbin.engine.contacts import pair_forces
 from soilbin.engine.geometry_contacts import GeometryContacts
-from soilbin.engine.integrate import drift, half_kick
+from soilbin.engine.integrate import half_kick, kick_drift
 from soilbin.engine.neighbors import NeighborList
 from soilbin.engine.options import ContactOptions
 from soilbin.engine.state import Particles, take_rows
@@ -248,10 +249,11 @@ class Simulation:
         """Advance one time step."""
         p = self.p
         t0 = _time.perf_counter()
-        self._half_kick()
+        g = self.gravity
         nchunks = max(1, min(8 * self.threads, self.n // 1024 or 1))
-        moved2 = drift(p["position"], p["velocity"], self.dt, p["x_build"], p["force"],
-                       p["torque"], p["rolling"], nchunks)  # fmt: skip
+        moved2 = kick_drift(p["position"], p["velocity"], p["angular_velocity"], p["force"],
+                            p["torque"], p["rolling"], p["mass"], p["inertia"], g[0], g[1], g[2],
+                            self.dt, p["x_build"], nchunks)  # fmt: skip
         self.timings["integrate"] += _time.perf_counter() - t0
         self.time += self.dt
         self.steps += 1
