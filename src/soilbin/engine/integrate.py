@@ -9,6 +9,19 @@ from numba import njit, prange
 from soilbin.engine.laws.rolling import apply_rolling_resistance
 
 
+@njit(cache=True, inline="always")
+def _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
+    inv_m = 1.0 / mass[i]
+    v[i, 0] += half_dt * (force[i, 0] * inv_m + gx)
+    v[i, 1] += half_dt * (force[i, 1] * inv_m + gy)
+    v[i, 2] += half_dt * (force[i, 2] * inv_m + gz)
+    inv_i = 1.0 / inertia[i]
+    wx = w[i, 0] + half_dt * torque[i, 0] * inv_i
+    wy = w[i, 1] + half_dt * torque[i, 1] * inv_i
+    wz = w[i, 2] + half_dt * torque[i, 2] * inv_i
+    w[i, 0], w[i, 1], w[i, 2] = apply_rolling_resistance(wx, wy, wz, mroll[i], inertia[i], half_dt)
+
+
 @njit(parallel=True, cache=True)
 def half_kick(v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
     """v += ½Δt (F/m + g); ω += ½Δt τ/I, then rolling resistance over ½Δt (never reversing ω).
@@ -21,17 +34,7 @@ def half_kick(v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
     [[1.0, 0.0, 0.0]]
     """
     for i in prange(v.shape[0]):
-        inv_m = 1.0 / mass[i]
-        v[i, 0] += half_dt * (force[i, 0] * inv_m + gx)
-        v[i, 1] += half_dt * (force[i, 1] * inv_m + gy)
-        v[i, 2] += half_dt * (force[i, 2] * inv_m + gz)
-        inv_i = 1.0 / inertia[i]
-        wx = w[i, 0] + half_dt * torque[i, 0] * inv_i
-        wy = w[i, 1] + half_dt * torque[i, 1] * inv_i
-        wz = w[i, 2] + half_dt * torque[i, 2] * inv_i
-        w[i, 0], w[i, 1], w[i, 2] = apply_rolling_resistance(
-            wx, wy, wz, mroll[i], inertia[i], half_dt
-        )
+        _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt)
 
 
 @njit(parallel=True, cache=True)
@@ -46,17 +49,7 @@ def kick_drift(x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_b
     for c in prange(nchunks):
         m = 0.0
         for i in range(c * size, min(n, (c + 1) * size)):
-            inv_m = 1.0 / mass[i]
-            v[i, 0] += half_dt * (force[i, 0] * inv_m + gx)
-            v[i, 1] += half_dt * (force[i, 1] * inv_m + gy)
-            v[i, 2] += half_dt * (force[i, 2] * inv_m + gz)
-            inv_i = 1.0 / inertia[i]
-            wx = w[i, 0] + half_dt * torque[i, 0] * inv_i
-            wy = w[i, 1] + half_dt * torque[i, 1] * inv_i
-            wz = w[i, 2] + half_dt * torque[i, 2] * inv_i
-            w[i, 0], w[i, 1], w[i, 2] = apply_rolling_resistance(
-                wx, wy, wz, mroll[i], inertia[i], half_dt
-            )
+            _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt)
             x[i, 0] += dt * v[i, 0]
             x[i, 1] += dt * v[i, 1]
             x[i, 2] += dt * v[i, 2]
