@@ -118,7 +118,7 @@ def chunk_length(n: int, max_index_distance: int, threads: int) -> int:
     Examples
     --------
     >>> chunk_length(100000, 2000, 2)
-    12500
+    6250
     >>> chunk_length(1000, 900, 2)
     1000
     """

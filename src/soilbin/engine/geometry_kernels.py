@@ -43,8 +43,8 @@ def closest_point_on_triangle(px, py, pz, tri):
     Examples
     --------
     >>> t = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
-    >>> closest_point_on_triangle(0.2, 0.2, 1.0, t)
-    (0.2, 0.2, 0.0, 0)
+    >>> [round(v, 12) for v in closest_point_on_triangle(0.2, 0.2, 1.0, t)]
+    [0.2, 0.2, 0.0, 0]
     """
     ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
     abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az

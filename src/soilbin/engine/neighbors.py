@@ -28,7 +28,7 @@ def grid_layout(position, cell_size):
     --------
     >>> lo, dims, order = grid_layout(np.array([[0, 0, 0], [1.0, 0.2, 0.1]]), 0.1)
     >>> dims.tolist(), order.tolist()
-    [[11, 3, 2], [0, 1, 2]]
+    ([11, 3, 2], [0, 1, 2])
     """
     lo = position.min(axis=0) - 1e-9
     hi = position.max(axis=0) + 1e-9

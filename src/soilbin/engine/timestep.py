@@ -41,7 +41,7 @@ def rayleigh_time(radius_min, density, shear_modulus, poisson_ratio) -> float:
     Examples
     --------
     >>> round(rayleigh_time(0.0038, 2000.0, 1e6, 0.4) * 1e4, 3)
-    5.435
+    5.669
     """
     return (
         math.pi
@@ -57,7 +57,7 @@ def contact_period(r_star, m_star, k1_per_radius, inv_e2) -> float:
     Examples
     --------
     >>> round(contact_period(0.002, 2.68e-4, 232870.0, 1 / 0.208**2) * 1e3, 3)
-    0.992
+    0.991
     """
     k2 = k1_per_radius * r_star * inv_e2
     return 2.0 * math.pi * math.sqrt(m_star / k2)

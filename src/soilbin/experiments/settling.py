@@ -52,10 +52,11 @@ def settle(
     >>> from soilbin.engine.simulation import Simulation
     >>> from soilbin.engine.walls import box_walls
     >>> from soilbin.materials import paper_loam
-    >>> p = fill_box((0, 0, 0), (0.04, 0.04, 0.04), 0.008, 2000.0)
-    >>> sim = Simulation(p, paper_loam(), box_walls((0, 0, 0), (0.04, 0.04, 0.1), 1), threads=1)
-    >>> settle(sim, max_time=0.5, min_time=0.1, progress=False).settled
-    True
+    >>> p = fill_box((0, 0, 0), (0.05, 0.05, 0.1), 0.008, 2000.0, method="random", seed=1)
+    >>> sim = Simulation(p, paper_loam(), box_walls((0, 0, 0), (0.05, 0.05, 0.2), 1), threads=1)
+    >>> report = settle(sim, max_time=1.0, min_time=0.2, progress=False)
+    >>> report.settled, report.contact_counts[-1] > report.contact_counts[0]
+    (True, True)
     """
     for name, value in (("max_time", max_time), ("check_interval", check_interval)):
         if not value > 0.0:
