@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from soilbin.errors import InputError
+from soilbin.stats import summarize_replicates, welch_t_test
 from soilbin.studies.spec import SEED_AXIS
 from soilbin.studies.store import ResultsStore
 
@@ -71,19 +71,10 @@ def _setting_axes(results: pd.DataFrame, seed_axis: str) -> list[str]:
 
 
 def _mean_interval(values: np.ndarray, confidence: float) -> dict[str, float]:
-    n = len(values)
-    mean = float(np.mean(values)) if n else np.nan
-    sd = float(np.std(values, ddof=1)) if n > 1 else np.nan
-    sem = sd / np.sqrt(n) if n > 1 else np.nan
-    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1) * sem) if n > 1 else np.nan
-    return {
-        "n": n,
-        "mean": mean,
-        "sd": sd,
-        "sem": sem,
-        "ci_low": mean - half,
-        "ci_high": mean + half,
-    }
+    if len(values) == 0:
+        return dict.fromkeys(("mean", "sd", "sem", "ci_low", "ci_high"), np.nan) | {"n": 0}
+    summary = summarize_replicates(values, confidence)
+    return {k: getattr(summary, k) for k in ("n", "mean", "sd", "sem", "ci_low", "ci_high")}
 
 
 def _check_confidence(confidence: float) -> None:
@@ -242,8 +233,8 @@ def _comparison(values: np.ndarray, base_values: np.ndarray) -> dict[str, float]
     if len(values) > 1 and len(base_values) > 1:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            test = stats.ttest_ind(values, base_values, equal_var=False)
-        t_value, p_value = float(test.statistic), float(test.pvalue)
+            test = welch_t_test(values, base_values)
+        t_value, p_value = test.t, test.p_value
     return {
         "baseline_n": len(base_values),
         "baseline_mean": base_mean,
