@@ -115,10 +115,9 @@ def control_volume(bed: BedConfig) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _servo_plate(sim, plate: Plane, stress: float, area: float, max_speed: float):
-    """Drive *plate* down until it presses with *stress* (Pa) on the bed; return the callback."""
-    g = sim.geometry.index[plate.name]
-    target = stress * area
+def _servo_plate(plate: Plane, g: int, target: float, max_speed: float):
+    """Callback driving *plate* (geometry index *g*) down until the bed pushes back with
+    *target* (N), at most *max_speed* (m/s)."""
 
     def control(s):
         load = s.geometry.last[g, 2]  # the bed pushes the plate up (+z)
@@ -201,8 +200,7 @@ def prepare_bed(
         plate.point = (0.0, 0.0, top + 0.25 * bed.particle_diameter)
         target = bed.surcharge_stress * bed.length * bed.width
         g = sim.geometry.index[plate.name]
-        sim.add_recorder(_servo_plate(sim, plate, bed.surcharge_stress, bed.length * bed.width,
-                                      0.2), sim.dt)  # fmt: skip
+        sim.add_recorder(_servo_plate(plate, g, target, 0.2), sim.dt)
         reached = sim.run_until(lambda s: s.geometry.last[g, 2] >= 0.95 * target,
                                 bed.settle_max_time, check_interval=0.005, progress=progress,
                                 label="pressing")  # fmt: skip
