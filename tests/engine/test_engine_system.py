@@ -101,8 +101,8 @@ def test_force_on_a_pressed_plate_is_the_sum_of_its_particle_contact_forces(sett
     for key in ("force", "torque", "rolling"):
         p[key][:] = 0.0
         both.p[key][:] = 0.0
-    on_plate = both.geometry.add_forces(both.p, both.time, both.dt, both.tables, both.options, 1)
-    alone.add_forces(p, pressed.time, pressed.dt, pressed.tables, pressed.options, 1)
+    on_plate = both.geometry.add_forces(both.p, both.time, both.dt, both.tables, both.options)
+    alone.add_forces(p, pressed.time, pressed.dt, pressed.tables, pressed.options)
     assert on_plate[g, 2] > 0.0  # pushed up by the bed
     np.testing.assert_allclose(-p["force"].sum(axis=0), on_plate[g, :3], rtol=1e-12, atol=1e-15)
 
@@ -182,3 +182,51 @@ def test_restart_from_a_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
     assert second.steps == whole.steps
     np.testing.assert_array_equal(second.p["position"], whole.p["position"])
     np.testing.assert_array_equal(second.p["angular_velocity"], whole.p["angular_velocity"])
+
+
+def test_half_list_holds_every_pair_within_the_cutoff_exactly_once(rng):
+    x = rng.uniform(0.0, 0.06, (600, 3)) * [1.0, 0.5, 0.8]
+    radius = rng.uniform(0.0035, 0.0045, 600)
+    nl = NeighborList(capacity=40, skin=0.001)
+    order = nl.rebuild(x, radius, np.full(600, -1))
+    xs, rs = x[order], radius[order]
+    rows = np.repeat(np.arange(600), nl.row_lengths())
+    listed = {(int(i), int(j)) for i, j in zip(rows, nl.nbr, strict=True)}
+    assert len(listed) == len(nl.nbr) and all(i < j for i, j in listed)
+    candidates = cKDTree(xs).query_pairs(2 * rs.max() + 0.001, output_type="ndarray")
+    gap = np.linalg.norm(xs[candidates[:, 1]] - xs[candidates[:, 0]], axis=1)
+    within = gap < rs[candidates[:, 0]] + rs[candidates[:, 1]] + 0.001
+    assert listed == {(int(i), int(j)) for i, j in candidates[within]}
+
+
+def _pressed_bed(settled_bed):
+    sim = copy.deepcopy(settled_bed)
+    top = float((sim.p["position"][:, 2] + sim.p["radius"]).max())
+    plate = trimesh.creation.box((0.05, 0.03, 0.01))
+    plate.apply_translation((0.03, 0.04, top + 0.002))
+    mesh = TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0.2, 0, -0.3)))
+    return Simulation(sim.particles, sim.materials, [*sim.geometry.geometries, mesh], threads=1)
+
+
+def test_geometry_visits_every_particle_that_could_touch_it(settled_bed):
+    near = _pressed_bed(settled_bed)
+    everyone = _pressed_bed(settled_bed)
+    everyone.geometry.skin = 1.0  # a 1.5 m margin: every particle is near every geometry
+    near.run(0.05, progress=False)
+    everyone.run(0.05, progress=False)
+    assert len(near.geometry.near) < near.n < len(everyone.geometry.near) + 1
+    g = near.geometry.index["plate"]
+    assert near.geometry.last[g, 6] > 5  # the plate is in the bed
+    np.testing.assert_array_equal(near.p["position"], everyone.p["position"])
+    np.testing.assert_array_equal(near.p["angular_velocity"], everyone.p["angular_velocity"])
+
+
+def test_deferring_the_closing_half_kick_leaves_the_trajectory_unchanged(settled_bed):
+    ran = _pressed_bed(settled_bed)
+    stepped = _pressed_bed(settled_bed)
+    ran.run(100 * ran.dt, progress=False)
+    for _ in range(100):
+        stepped.step()
+    assert ran.steps == stepped.steps == 100
+    for key in ("position", "velocity", "angular_velocity"):
+        np.testing.assert_array_equal(ran.p[key], stepped.p[key])

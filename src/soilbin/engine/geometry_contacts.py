@@ -1,12 +1,26 @@
 """Particle–geometry contact bookkeeping: per-particle history slots, the geometry arrays at the
-current time, the triangle grid, and the per-geometry force, torque and contact count."""
+current time, the triangle grid, the particles near geometry, and the per-geometry force,
+torque and contact count.
+
+Only particles that may touch some geometry are visited each step. They are found (with the
+triangle grid) when the neighbour list is rebuilt, and again whenever some geometry has moved
+more than half the skin since: between list rebuilds a particle moves at most half the skin
+from where the list was built, so at most one skin from where the near set was found, and the
+geometry at most half the skin, so every particle within R + 1.5 skin of a geometry is kept.
+A geometry turned (a rotated plane or cylinder axis) is found again every step it turns.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from soilbin.engine.geometry_kernels import build_triangle_grid, geometry_forces
-from soilbin.engine.state import take_rows
+from soilbin.engine.geometry_kernels import (
+    build_triangle_grid,
+    geometry_forces,
+    near_geometry,
+    near_triangles,
+    take_history,
+)
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
 
@@ -19,9 +33,12 @@ class GeometryContacts:
     geometries : list of Plane, Cylinder, TriangleMesh
     capacity : int
         Geometry contacts one particle may have at once; overflow raises naming it.
+    skin : float
+        The neighbour list's skin, m (see the module note); 0 finds the near particles anew
+        every step any geometry moves.
     """
 
-    def __init__(self, geometries, capacity: int = 6):
+    def __init__(self, geometries, capacity: int = 6, skin: float = 0.0):
         names = [g.name for g in geometries]
         if len(set(names)) != len(names):
             raise InputError("geometries", names, "unique names")
@@ -42,6 +59,10 @@ class GeometryContacts:
             self.tri_geom[at : at + len(m.faces)] = self.index[m.name]
             at += len(m.faces)
         self.last = np.zeros((len(self.geometries), 7))
+        self.skin = float(skin)
+        self.near = None  # particles that may touch geometry; None: find them at the next step
+        self._found_at = None  # geometry placement when they were found
+        self._triangles = None  # candidate triangles of each near particle (CSR)
 
     def resize(self, n: int) -> None:
         """Empty history for *n* particles."""
@@ -49,17 +70,71 @@ class GeometryContacts:
         self.delta0 = np.zeros((n, self.capacity))
         self.spring = np.zeros((n, self.capacity, 3))
         self.count = np.zeros(n, np.int64)
+        self.invalidate()
 
     def reorder(self, order: np.ndarray) -> None:
         """Apply the particles' new-to-old permutation (or selection) to the history."""
-        self.key = take_rows(self.key, order)
-        self.delta0 = take_rows(self.delta0, order)
-        self.spring = take_rows(self.spring.reshape(len(self.spring), -1), order).reshape(
-            -1, self.capacity, 3
+        order = np.ascontiguousarray(order, np.int64)
+        self.key, self.delta0, self.spring, self.count = take_history(
+            order, self.count, self.key, self.delta0, self.spring
         )
-        self.count = take_rows(self.count, order)
+        self.invalidate()
 
-    def _arrays(self, t: float, r_max: float):
+    def invalidate(self) -> None:
+        """Forget the near particles (after the particles were moved, reordered or rebuilt)."""
+        self.near = None
+
+    def _placement(self, t: float):
+        """Plane points and normals, cylinder bases and axes, and triangles at *t* (m)."""
+        pp = np.array([p.transform(np.array([p.point], float), t)[0] for p in self.planes])
+        pn = np.array([p.motion.rotation(t) @ p.unit_normal() for p in self.planes])
+        cb = np.array([c.transform(np.array([c.base], float), t)[0] for c in self.cylinders])
+        ca = np.array([c.motion.rotation(t) @ _unit(c.axis) for c in self.cylinders])
+        if self.meshes:
+            tri = np.ascontiguousarray(np.concatenate([m.triangles(t) for m in self.meshes]))
+        else:
+            tri = np.zeros((0, 3, 3))
+        return pp.reshape(-1, 3), pn.reshape(-1, 3), cb.reshape(-1, 3), ca.reshape(-1, 3), tri
+
+    def _drift(self, placement) -> float:
+        """How far (m) any geometry has moved since the near particles were found (inf when
+        a plane or cylinder has turned)."""
+        pp, pn, cb, ca, tri = placement
+        pp0, pn0, cb0, ca0, tri0 = self._found_at
+        if not (np.array_equal(pn, pn0) and np.array_equal(ca, ca0)):
+            return np.inf
+        moved = 0.0
+        if len(pp):
+            moved = max(moved, float(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)).max()))
+        if len(cb):
+            moved = max(moved, float(np.linalg.norm(cb - cb0, axis=1).max()))
+        if len(tri):
+            moved = max(moved, float(np.sqrt(((tri - tri0) ** 2).sum(axis=2).max())))
+        return moved
+
+    def _find_near(self, p, placement) -> None:
+        pp, pn, cb, ca, tri = placement
+        r_max = float(p["radius"].max())
+        margin = 1.5 * self.skin
+        if len(tri):
+            reach = r_max + margin
+            extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * reach
+            cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
+            lo, dims, start, items = build_triangle_grid(tri, reach, cell)
+        else:
+            lo, dims, cell = np.zeros(3), np.ones(3, np.int64), 1.0
+            start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
+        radius = np.array([c.radius for c in self.cylinders], float)
+        length = np.array([c.length for c in self.cylinders], float)
+        mask = near_geometry(p["position"], p["radius"], margin, pp, pn, cb, ca, radius, length,
+                             lo, cell, dims, start)  # fmt: skip
+        self.count[~mask] = 0  # farther than R from every geometry: no contact to remember
+        self.near = np.flatnonzero(mask)
+        self._triangles = near_triangles(p["position"], p["radius"], margin, self.near, tri,
+                                         lo, cell, dims, start, items)  # fmt: skip
+        self._found_at = placement
+
+    def _arrays(self, t: float, placement):
         g = len(self.geometries)
         mat = np.array([geo.material for geo in self.geometries], np.int64)
         vel = np.zeros((max(g, 1), 3))
@@ -69,35 +144,18 @@ class GeometryContacts:
             vel[k] = geo.motion.velocity_at(t)
             omega[k] = geo.motion.omega_at(t)
             center[k] = geo.reference_point(t)
-        pp = np.array([p.transform(np.array([p.point], float), t)[0] for p in self.planes])
-        pn = np.array([p.motion.rotation(t) @ p.unit_normal() for p in self.planes])
-        cb = np.array([c.transform(np.array([c.base], float), t)[0] for c in self.cylinders])
-        ca = np.array([c.motion.rotation(t) @ _unit(c.axis) for c in self.cylinders])
-        planes = (
-            pp.reshape(-1, 3),
-            pn.reshape(-1, 3),
-            np.array([self.index[p.name] for p in self.planes], np.int64),
-        )
+        pp, pn, cb, ca, tri = placement
+        planes = (pp, pn, np.array([self.index[p.name] for p in self.planes], np.int64))
         cylinders = (
-            cb.reshape(-1, 3),
-            ca.reshape(-1, 3),
+            cb,
+            ca,
             np.array([c.radius for c in self.cylinders], float),
             np.array([c.length for c in self.cylinders], float),
             np.array([self.index[c.name] for c in self.cylinders], np.int64),
         )
-        if self.meshes:
-            tri = np.ascontiguousarray(np.concatenate([m.triangles(t) for m in self.meshes]))
-            extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * r_max
-            cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
-            lo, dims, start, items = build_triangle_grid(tri, r_max, cell)
-            normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            length = np.linalg.norm(normal, axis=1)
-            normal = np.ascontiguousarray(normal / np.where(length > 0, length, 1.0)[:, None])
-        else:
-            tri = np.zeros((0, 3, 3))
-            normal = np.zeros((0, 3))
-            lo, dims, cell = np.zeros(3), np.ones(3, np.int64), 1.0
-            start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        length = np.linalg.norm(normal, axis=1)
+        normal = np.ascontiguousarray(normal / np.where(length > 0, length, 1.0)[:, None])
         return (
             mat,
             vel,
@@ -105,10 +163,10 @@ class GeometryContacts:
             center,
             planes,
             cylinders,
-            (tri, normal, self.tri_geom, lo, cell, dims, start, items),
+            (tri, normal, self.tri_geom, *self._triangles),
         )
 
-    def add_forces(self, p, t, dt, tables, options, threads) -> np.ndarray:
+    def add_forces(self, p, t, dt, tables, options) -> np.ndarray:
         """Add geometry contact forces to the particle arrays *p*; return per-geometry sums.
 
         Returns
@@ -121,14 +179,15 @@ class GeometryContacts:
         if g == 0 or n == 0:
             self.last = np.zeros((g, 7))
             return self.last
-        mat, vel, omega, center, planes, cylinders, meshes = self._arrays(
-            t, float(p["radius"].max())
-        )
-        nchunks = max(1, min(8 * threads, n // 256 or 1))
+        placement = self._placement(t)
+        if self.near is None or self._drift(placement) > 0.5 * self.skin:
+            self._find_near(p, placement)
+        mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement)
+        nchunks = max(1, min(64, len(self.near) // 256))  # the same sums whatever the threads
         out = np.empty((nchunks, g, 7))
         worst = geometry_forces(
-            nchunks, p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"],
-            p["material"], p["force"], p["torque"], p["rolling"], self.key, self.delta0,
+            nchunks, self.near, p["position"], p["velocity"], p["angular_velocity"], p["radius"],
+            p["mass"], p["material"], p["force"], p["torque"], p["rolling"], self.key, self.delta0,
             self.spring, self.count, *planes, *cylinders, *meshes, mat, vel, omega, center,
             tables["k1_per_radius"], tables["inv_e2"], tables["kt_factor"], tables["damping"],
             tables["mu_s"], tables["mu_r"], tables["cohesion"], dt, options.cohesion_code,
@@ -143,11 +202,12 @@ class GeometryContacts:
         return self.last
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """History arrays by name (for checkpoints)."""
+        """History arrays by name (for checkpoints), unused slots zeroed."""
+        unused = np.arange(self.capacity)[None, :] >= self.count[:, None]
         return {
-            "geo_key": self.key,
-            "geo_delta0": self.delta0,
-            "geo_spring": self.spring,
+            "geo_key": np.where(unused, 0, self.key),
+            "geo_delta0": np.where(unused, 0.0, self.delta0),
+            "geo_spring": np.where(unused[:, :, None], 0.0, self.spring),
             "geo_count": self.count,
             "geo_last": self.last,
         }
@@ -159,6 +219,7 @@ class GeometryContacts:
         self.spring = np.ascontiguousarray(arrays["geo_spring"])
         self.count = np.ascontiguousarray(arrays["geo_count"])
         self.last = np.ascontiguousarray(arrays["geo_last"])
+        self.invalidate()
 
 
 def _unit(v) -> np.ndarray:

@@ -171,18 +171,21 @@ def _add_candidate(
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
 def geometry_forces(
-    nchunks, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi, wcount,
+    nchunks, near, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi, wcount,
     plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
-    tri, tri_normal, tri_geom, grid_lo, grid_cell, grid_dims, grid_start, grid_items,
+    tri, tri_normal, tri_geom, tri_start, tri_items,
     geom_mat, geom_vel, geom_omega, geom_center,
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net, out,
 ):  # fmt: skip
     """Add particle–geometry forces; per-chunk geometry sums (F, τ about centre, count) to out.
 
-    ``out`` has shape (nchunks, G, 7); returns the largest number of contacts one particle had
-    (the caller raises if it exceeds the slot capacity).
+    Only the particles listed in ``near`` (those that may touch some geometry, see
+    :func:`near_geometry`) are visited, each against its own candidate triangles
+    ``tri_items[tri_start[k]:tri_start[k + 1]]`` (see :func:`near_triangles`). ``out`` has
+    shape (nchunks, G, 7); returns the largest number of contacts one particle had (the
+    caller raises if it exceeds the slot capacity).
     """
-    n = x.shape[0]
+    n = near.shape[0]
     cap = wkey.shape[1]
     bcap = 2 * cap
     worst = np.zeros(nchunks, np.int64)
@@ -200,7 +203,8 @@ def geometry_forces(
         for k in range(out.shape[1]):
             for q in range(7):
                 out[c, k, q] = 0.0
-        for i in range(c * size, min(n, (c + 1) * size)):
+        for idx in range(c * size, min(n, (c + 1) * size)):
+            i = near[idx]
             ri = radius[i]
             px, py, pz = x[i, 0], x[i, 1], x[i, 2]
             m = 0
@@ -236,40 +240,31 @@ def geometry_forces(
                     py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
                     sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
                 )  # fmt: skip
-            if tri.shape[0] > 0:
-                ci = int((px - grid_lo[0]) / grid_cell)
-                cj = int((py - grid_lo[1]) / grid_cell)
-                ck = int((pz - grid_lo[2]) / grid_cell)
-                if (
-                    px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
-                    and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
-                ):  # fmt: skip
-                    cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
-                    for s in range(grid_start[cell], grid_start[cell + 1]):
-                        t = grid_items[s]
-                        fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
-                        sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
-                              + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
-                        if sd >= ri or sd <= -ri:
-                            continue
-                        qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
-                        if region == 0:
-                            m = _add_candidate(
-                                m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
-                                -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
-                            )  # fmt: skip
-                            continue
-                        if sd <= 0.0:
-                            continue
-                        ex, ey, ez = qx - px, qy - py, qz - pz
-                        d2 = ex * ex + ey * ey + ez * ez
-                        if d2 >= ri * ri or d2 == 0.0:
-                            continue
-                        dist = np.sqrt(d2)
-                        m = _add_candidate(
-                            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
-                            ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
-                        )  # fmt: skip
+            for s in range(tri_start[idx], tri_start[idx + 1]):
+                t = tri_items[s]
+                fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
+                sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
+                      + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
+                if sd >= ri or sd <= -ri:
+                    continue
+                qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
+                if region == 0:
+                    m = _add_candidate(
+                        m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
+                        -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
+                    )  # fmt: skip
+                    continue
+                if sd <= 0.0:
+                    continue
+                ex, ey, ez = qx - px, qy - py, qz - pz
+                d2 = ex * ex + ey * ey + ez * ez
+                if d2 >= ri * ri or d2 == 0.0:
+                    continue
+                dist = np.sqrt(d2)
+                m = _add_candidate(
+                    m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
+                    ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
+                )  # fmt: skip
             if m > bcap:
                 worst[c] = max(worst[c], m)
                 m = bcap
@@ -352,3 +347,142 @@ def geometry_forces(
                 wxi[i, u, 2] = nxi[u, 2]
             wcount[i] = kept
     return worst.max()
+
+
+@njit(parallel=True, cache=True)
+def near_geometry(
+    x, radius, margin, plane_pt, plane_n, cyl_base, cyl_axis, cyl_radius, cyl_len,
+    grid_lo, grid_cell, grid_dims, grid_start,
+):  # fmt: skip
+    """Which particles may touch some geometry while each moves ≤ *margin* (m) closer to it.
+
+    A particle is near a plane within R + margin on either side, an open cylinder within
+    R + margin of its wall (and within margin of its length), a mesh when its cell of the
+    triangle grid (binned with a margin of at least R_max + margin) holds a triangle.
+
+    Examples
+    --------
+    >>> e3 = np.zeros((0, 3))
+    >>> floor = (np.zeros((1, 3)), np.array([[0.0, 0, 1]]))
+    >>> grid = (np.zeros(3), 1.0, np.ones(3, np.int64), np.zeros(2, np.int64))
+    >>> x = np.array([[0.0, 0, 0.005], [0.0, 0, 0.05]])
+    >>> near_geometry(x, np.full(2, 0.004), 0.002, *floor, e3, e3, np.zeros(0), np.zeros(0),
+    ...               *grid).tolist()
+    [True, False]
+    """
+    n = x.shape[0]
+    out = np.zeros(n, np.bool_)
+    for i in prange(n):
+        reach = radius[i] + margin
+        px, py, pz = x[i, 0], x[i, 1], x[i, 2]
+        hit = False
+        for p in range(plane_pt.shape[0]):
+            dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
+                    + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
+            if -reach < dist < reach:
+                hit = True
+        for q in range(cyl_base.shape[0]):
+            rx = px - cyl_base[q, 0]
+            ry = py - cyl_base[q, 1]
+            rz = pz - cyl_base[q, 2]
+            along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+            if along < -margin or along > cyl_len[q] + margin:
+                continue
+            ux = rx - along * cyl_axis[q, 0]
+            uy = ry - along * cyl_axis[q, 1]
+            uz = rz - along * cyl_axis[q, 2]
+            if abs(cyl_radius[q] - np.sqrt(ux * ux + uy * uy + uz * uz)) < reach:
+                hit = True
+        ci = int((px - grid_lo[0]) / grid_cell)
+        cj = int((py - grid_lo[1]) / grid_cell)
+        ck = int((pz - grid_lo[2]) / grid_cell)
+        if (
+            px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
+            and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
+        ):  # fmt: skip
+            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
+            if grid_start[cell + 1] > grid_start[cell]:
+                hit = True
+        out[i] = hit
+    return out
+
+
+@njit(parallel=True, cache=True)
+def take_history(order, count, key, delta0, spring):
+    """The geometry history rows *order* (new-to-old): the ``count`` used slots of each row
+    are copied, the others left undefined (the kernel reads only used slots).
+
+    Examples
+    --------
+    >>> key = np.array([[7, 0], [0, 0]]); d0 = np.array([[1e-5, 0], [0, 0]])
+    >>> out = take_history(np.array([1, 0]), np.array([1, 0]), key, d0, np.zeros((2, 2, 3)))
+    >>> int(out[0][1, 0]), float(out[1][1, 0]), out[3].tolist()
+    (7, 1e-05, [0, 1])
+    """
+    n = order.shape[0]
+    cap = key.shape[1]
+    new_key = np.empty((n, cap), np.int64)
+    new_d0 = np.empty((n, cap))
+    new_spring = np.empty((n, cap, 3))
+    new_count = np.empty(n, np.int64)
+    for i in prange(n):
+        o = order[i]
+        c = count[o]
+        new_count[i] = c
+        for u in range(c):
+            new_key[i, u] = key[o, u]
+            new_d0[i, u] = delta0[o, u]
+            new_spring[i, u, 0] = spring[o, u, 0]
+            new_spring[i, u, 1] = spring[o, u, 1]
+            new_spring[i, u, 2] = spring[o, u, 2]
+    return new_key, new_d0, new_spring, new_count
+
+
+@njit(parallel=True, cache=True)
+def near_triangles(x, radius, margin, near, tri, grid_lo, grid_cell, grid_dims, grid_start,
+                   grid_items):  # fmt: skip
+    """Candidate triangles of each particle in *near*: those within R + *margin* (m) of its
+    centre, from its cell of the triangle grid. Returns CSR ``(start, items)`` by position
+    in *near*.
+
+    Examples
+    --------
+    >>> tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
+    >>> lo, dims, gs, gi = build_triangle_grid(tri, 0.01, 0.5)
+    >>> x = np.array([[0.2, 0.2, 0.005], [0.2, 0.2, 0.5]])
+    >>> start, items = near_triangles(x, np.full(2, 0.004), 0.002, np.arange(2), tri, lo, 0.5,
+    ...                               dims, gs, gi)
+    >>> start.tolist(), items.tolist()
+    ([0, 1, 1], [0])
+    """
+    m = near.shape[0]
+    count = np.zeros(m + 1, np.int64)
+    for two_pass in range(2):
+        if two_pass == 1:
+            for k in range(m):
+                count[k + 1] += count[k]
+            items = np.empty(count[m], np.int64)
+        for k in prange(m):
+            i = near[k]
+            px, py, pz = x[i, 0], x[i, 1], x[i, 2]
+            reach = radius[i] + margin
+            ci = int((px - grid_lo[0]) / grid_cell)
+            cj = int((py - grid_lo[1]) / grid_cell)
+            ck = int((pz - grid_lo[2]) / grid_cell)
+            if not (
+                px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
+                and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
+            ):  # fmt: skip
+                continue
+            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
+            found = 0
+            for s in range(grid_start[cell], grid_start[cell + 1]):
+                t = grid_items[s]
+                qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
+                if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach:
+                    if two_pass == 1:
+                        items[count[k] + found] = t
+                    found += 1
+            if two_pass == 0:
+                count[k + 1] = found
+    return count, items

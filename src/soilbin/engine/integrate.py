@@ -38,10 +38,25 @@ def half_kick(v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt):
 
 
 @njit(parallel=True, cache=True)
-def kick_drift(x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_build, nchunks):
+def kick_drift(
+    x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_build, nchunks, kicks=1
+):  # fmt: skip
     """The first half of a Verlet step in one pass: v += ½Δt (F/m + g), ω likewise (with
     rolling resistance), x += Δt v; zero the force accumulators; return the largest squared
-    displacement since the last neighbour-list build, m²."""
+    displacement since the last neighbour-list build, m².
+
+    With ``kicks=2`` the previous step's closing half kick (same forces) is applied first, in
+    the same pass: the arithmetic of :func:`half_kick` followed by ``kicks=1``, bit for bit.
+
+    Examples
+    --------
+    >>> x = np.zeros((1, 3)); v = np.zeros((1, 3)); f = np.array([[2.0, 0, 0]])
+    >>> kick_drift(x, v, np.zeros((1, 3)), f, np.zeros((1, 3)), np.zeros(1), np.ones(1),
+    ...            np.ones(1), 0, 0, 0, 0.5, np.zeros((1, 3)), 1, 2)
+    0.25
+    >>> v.tolist(), f.tolist()
+    ([[1.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
+    """
     n = x.shape[0]
     half_dt = 0.5 * dt
     size = (n + nchunks - 1) // nchunks
@@ -49,7 +64,8 @@ def kick_drift(x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_b
     for c in prange(nchunks):
         m = 0.0
         for i in range(c * size, min(n, (c + 1) * size)):
-            _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt)
+            for _ in range(kicks):
+                _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt)
             x[i, 0] += dt * v[i, 0]
             x[i, 1] += dt * v[i, 1]
             x[i, 2] += dt * v[i, 2]

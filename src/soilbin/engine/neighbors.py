@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from soilbin.engine.state import take_rows
 from soilbin.errors import CapacityError
 
 
@@ -30,11 +31,40 @@ def grid_layout(position, cell_size):
     >>> dims.tolist(), order.tolist()
     ([11, 3, 2], [0, 1, 2])
     """
-    lo = position.min(axis=0) - 1e-9
-    hi = position.max(axis=0) + 1e-9
+    lo, hi = _bounds(position)
+    lo -= 1e-9
+    hi += 1e-9
     dims = np.maximum(np.floor((hi - lo) / cell_size).astype(np.int64) + 1, 1)
     order = np.argsort(-dims, kind="stable").astype(np.int64)
     return lo, dims, order
+
+
+@njit(parallel=True, cache=True)
+def _bounds(x):
+    """Per-axis minimum and maximum of the rows of *x* (N, 3), N ≥ 1 (NumPy's axis-0
+    reductions over an (N, 3) array are many times slower)."""
+    n = x.shape[0]
+    chunks = max(1, min(64, n // 4096))
+    size = (n + chunks - 1) // chunks
+    part = np.empty((chunks, 6))
+    for c in prange(chunks):
+        lo0, lo1, lo2 = x[c * size, 0], x[c * size, 1], x[c * size, 2]
+        hi0, hi1, hi2 = lo0, lo1, lo2
+        for i in range(c * size, min(n, (c + 1) * size)):
+            lo0 = min(lo0, x[i, 0])
+            lo1 = min(lo1, x[i, 1])
+            lo2 = min(lo2, x[i, 2])
+            hi0 = max(hi0, x[i, 0])
+            hi1 = max(hi1, x[i, 1])
+            hi2 = max(hi2, x[i, 2])
+        part[c, 0], part[c, 1], part[c, 2] = lo0, lo1, lo2
+        part[c, 3], part[c, 4], part[c, 5] = hi0, hi1, hi2
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = part[:, k].min()
+        hi[k] = part[:, 3 + k].max()
+    return lo, hi
 
 
 @njit(parallel=True, cache=True)
@@ -93,6 +123,10 @@ def sort_by_cell(position, cell_size):
 
 @njit(parallel=True, cache=True)
 def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, count):
+    # The three cells along the fastest axis of one (a, b) column have consecutive keys, so
+    # their particles form one contiguous index range: the forward half stencil is five ranges
+    # (own column from our own cell on, the next column, and the three columns of the next
+    # slab), which cells of smaller key do not enter since they hold only particles j < i.
     n = x.shape[0]
     cap = slots.shape[1]
     d0 = dims[axis_order[0]]
@@ -102,22 +136,29 @@ def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, 
         c0 = min(max(int((x[i, axis_order[0]] - lo[axis_order[0]]) * inv_cell), 0), d0 - 1)
         c1 = min(max(int((x[i, axis_order[1]] - lo[axis_order[1]]) * inv_cell), 0), d1 - 1)
         c2 = min(max(int((x[i, axis_order[2]] - lo[axis_order[2]]) * inv_cell), 0), d2 - 1)
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+        reach = radius[i] + skin
+        c_lo = max(c2 - 1, 0)
+        c_hi = min(c2 + 1, d2 - 1)
         cnt = 0
-        # cells of smaller key hold only particles j < i: visit the forward half and our own
-        for a in range(c0, min(c0 + 2, d0)):
-            for b in range(max(c1 - 1, 0) if a > c0 else c1, min(c1 + 2, d1)):
-                low_c = c2 if (a == c0 and b == c1) else max(c2 - 1, 0)
-                for c in range(low_c, min(c2 + 2, d2)):
-                    key = (a * d1 + b) * d2 + c
-                    for j in range(max(cell_start[key], i + 1), cell_start[key + 1]):
-                        dx = x[j, 0] - x[i, 0]
-                        dy = x[j, 1] - x[i, 1]
-                        dz = x[j, 2] - x[i, 2]
-                        cut = radius[i] + radius[j] + skin
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if cnt < cap:
-                                slots[i, cnt] = j
-                            cnt += 1
+        for column in range(5):
+            if column == 0:
+                a, b = c0, c1
+            elif column == 1:
+                a, b = c0, c1 + 1
+            else:
+                a, b = c0 + 1, c1 + column - 3
+            if a >= d0 or b < 0 or b >= d1:
+                continue
+            row = (a * d1 + b) * d2
+            first = i + 1 if column == 0 else cell_start[row + c_lo]
+            for j in range(first, cell_start[row + c_hi + 1]):
+                dx = x[j, 0] - xi0
+                dy = x[j, 1] - xi1
+                dz = x[j, 2] - xi2
+                cut = reach + radius[j]
+                slots[i, min(cnt, cap - 1)] = j  # branch-free append; overflow is reported
+                cnt += dx * dx + dy * dy + dz * dz < cut * cut
         count[i] = cnt
 
 
@@ -237,8 +278,8 @@ class NeighborList:
         """
         cell = 2.0 * float(radius.max()) + self.skin
         order, (lo, inv, dims, axis_order, cell_start) = sort_by_cell(position, cell)
-        x = np.ascontiguousarray(position[order])
-        r = np.ascontiguousarray(radius[order])
+        x = take_rows(position, order)
+        r = take_rows(radius, order)
         n = len(r)
         if self._slots.shape[0] < n:
             self._slots = np.empty((int(n * 1.1) + 16, self.capacity), np.int32)

@@ -3,7 +3,10 @@ recorders, snapshot callbacks, timed events, particle deletion and checkpoint st
 
 A step is velocity Verlet: half kick with F(t) and drift (one pass over the particles), move
 the geometry, rebuild the list if some particle moved more than half the skin, compute
-F(t + Δt), half kick.
+F(t + Δt), half kick. Inside :meth:`Simulation.run` the closing half kick is deferred into the
+next step's pass (same arithmetic, one pass over the particles fewer) and applied before
+anything looks at the particles: recorders, events, run conditions, the end of the run, and
+:attr:`Simulation.particles`.
 """
 
 from __future__ import annotations
@@ -140,6 +143,7 @@ class Simulation:
         if skin is None:
             skin = 0.2 * float(np.mean(particles.radius)) if len(particles) else 0.0
         self.neighbors = NeighborList(neighbor_capacity, skin)
+        self.geometry.skin = self.neighbors.skin
         self.time = 0.0
         self.steps = 0
         self.contact_count = 0
@@ -148,6 +152,7 @@ class Simulation:
         self.events: list[tuple[float, Callable]] = []
         self.forces = GeometryForceSeries([g.name for g in self.geometry.geometries])
         self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
+        self._kick_pending = False  # the last step's closing half kick is still to apply
         self._load_particles(particles)
         self._compute_forces()
 
@@ -166,8 +171,18 @@ class Simulation:
 
     @property
     def particles(self) -> Particles:
-        """The particles now (views of the engine's arrays, in the engine's order)."""
+        """The particles now (views of the engine's arrays, in the engine's order, valid until
+        the next step)."""
+        self.synchronize()
         return Particles.from_arrays(self.p)
+
+    def synchronize(self) -> None:
+        """Apply a deferred closing half kick, so velocities are those at :attr:`time`."""
+        if self._kick_pending:
+            t0 = _time.perf_counter()
+            self._half_kick()
+            self._kick_pending = False
+            self.timings["integrate"] += _time.perf_counter() - t0
 
     @property
     def n(self) -> int:
@@ -177,6 +192,7 @@ class Simulation:
     def delete_particles(self, mask: np.ndarray) -> int:
         """Remove the particles where *mask* is True; return how many were removed."""
         mask = np.asarray(mask, bool)
+        self.synchronize()
         keep = np.flatnonzero(~mask)
         removed = self.n - len(keep)
         if removed == 0:
@@ -232,9 +248,7 @@ class Simulation:
             self.p, self.neighbors, self.tables, self.dt, self.options, self.threads
         )
         t1 = _time.perf_counter()
-        self.geometry.add_forces(
-            self.p, self.time, self.dt, self.tables, self.options, self.threads
-        )
+        self.geometry.add_forces(self.p, self.time, self.dt, self.tables, self.options)
         t2 = _time.perf_counter()
         self.timings["pairs"] += t1 - t0
         self.timings["geometry"] += t2 - t1
@@ -247,22 +261,27 @@ class Simulation:
 
     def step(self) -> None:
         """Advance one time step."""
+        self._advance()
+        self.synchronize()
+
+    def _advance(self) -> None:
+        """One step, leaving its closing half kick pending unless a recorder needs it."""
         p = self.p
         t0 = _time.perf_counter()
         g = self.gravity
         nchunks = max(1, min(8 * self.threads, self.n // 1024 or 1))
         moved2 = kick_drift(p["position"], p["velocity"], p["angular_velocity"], p["force"],
                             p["torque"], p["rolling"], p["mass"], p["inertia"], g[0], g[1], g[2],
-                            self.dt, p["x_build"], nchunks)  # fmt: skip
+                            self.dt, p["x_build"], nchunks,
+                            2 if self._kick_pending else 1)  # fmt: skip
+        self._kick_pending = False
         self.timings["integrate"] += _time.perf_counter() - t0
         self.time += self.dt
         self.steps += 1
         if moved2 > (0.5 * self.neighbors.skin) ** 2:
             self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces=False)
         self._compute_forces()
-        t0 = _time.perf_counter()
-        self._half_kick()
-        self.timings["integrate"] += _time.perf_counter() - t0
+        self._kick_pending = True
         if self.steps % self.forces.every == 0:
             self.forces.time.append(self.time)
             self.forces.values.append(self.geometry.last.copy())
@@ -271,6 +290,7 @@ class Simulation:
             )
         for every, recorder in self.recorders:
             if self.steps % every == 0:
+                self.synchronize()
                 recorder(self)
 
     def add_recorder(self, callback: Callable, interval: float) -> None:
@@ -284,6 +304,7 @@ class Simulation:
 
     def _fire_events(self) -> None:
         while self.events and self.events[0][0] <= self.time + 0.5 * self.dt:
+            self.synchronize()
             _, callback = self.events.pop(0)
             callback(self)
 
@@ -291,18 +312,19 @@ class Simulation:
         """Advance *duration* seconds of simulated time."""
         if not duration >= 0.0:
             raise InputError("duration", duration, ">= 0")
-        self.run_until(lambda sim: False, duration, progress=progress, label=label)
+        self.run_until(None, duration, progress=progress, label=label)
 
     def run_until(
         self,
-        condition: Callable,
+        condition: Callable | None,
         max_duration: float,
         check_interval: float | None = None,
         progress: bool | None = None,
         label: str = "DEM",
     ) -> bool:
         """Step until ``condition(sim)`` is true (checked every *check_interval* s) or
-        *max_duration* s have passed; return whether the condition was met."""
+        *max_duration* s have passed; return whether the condition was met (a *condition* of
+        None runs the whole duration)."""
         n_steps = math.ceil(max_duration / self.dt - 1e-9)
         check = max(1, round((check_interval or self.dt) / self.dt))
         bar = _Progress(label, n_steps * self.dt, self, progress)
@@ -310,17 +332,21 @@ class Simulation:
         with bar:
             for k in range(n_steps):
                 self._fire_events()
-                self.step()
-                if (k + 1) % check == 0 and condition(self):
-                    met = True
-                    break
+                self._advance()
+                if condition is not None and (k + 1) % check == 0:
+                    self.synchronize()
+                    if condition(self):
+                        met = True
+                        break
                 if k % 50 == 0:
                     bar.update(k + 1)
+            self.synchronize()
         return met
 
     # ----------------------------------------------------------------- state
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Everything a restart needs, by name (particle arrays, list, histories)."""
+        self.synchronize()
         out = {k: self.p[k] for k in _PARTICLE_KEYS}
         out.update(self.neighbors.arrays())
         out.update(self.geometry.arrays())
@@ -342,6 +368,7 @@ class Simulation:
         self.steps = int(meta["steps"])
         self.dt = float(meta["dt"])
         self.lost_particles = int(meta.get("lost_particles", 0))
+        self._kick_pending = False
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of all particles, J."""
