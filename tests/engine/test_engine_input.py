@@ -90,3 +90,10 @@ def test_pairs_without_an_interaction_are_refused_at_set_up():
     mesh = TriangleMesh.from_trimesh("tool", 1, trimesh.creation.box((0.01, 0.01, 0.01)))
     with pytest.raises(InputError, match="soil-steel"):
         Simulation(_one_particle(), table, [mesh], threads=1)
+
+
+def test_coincident_particles_stop_the_run_with_a_clear_error():
+    p = Particles.from_spheres([[0.05, 0.05, 0.05], [0.05, 0.05, 0.05]], 0.004, 2000.0)
+    sim = Simulation(p, paper_loam(), threads=1)
+    with pytest.raises(FloatingPointError, match="non-finite at step 1"):
+        sim.run(10 * sim.dt, progress=False)

@@ -2,11 +2,21 @@
 
 Race-free on many threads by chunk colouring: the cell-sorted particles are cut into chunks
 longer than the list's largest index distance D, so a pair (i, j > i) starting in chunk c
-writes only to chunks c and c + 1; all even chunks run in parallel, then all odd ones. The
-summation order per particle is fixed, so a seeded run is deterministic whatever the threads.
+writes only to chunks c and c + 1; all even chunks run in parallel, then all odd ones.
+
+Within a chunk the contact law runs on SIMD lanes: the listed pairs are checked for overlap
+and the ones in contact are staged, a block at a time, into one buffer of rows (relative
+position and velocity, spins, radii, masses, history, pair parameters); the law
+(:func:`soilbin.engine.laws.contact.soil_contact`, the same function the geometry contacts use)
+runs over the block as one loop the compiler vectorises; then the forces, torques, rolling
+limits and new history are scattered back in list order. Partial blocks are padded to whole
+vector widths, so every contact takes the same code path and, the summation order per particle
+being fixed, a seeded run is deterministic whatever the threads.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit, prange
@@ -14,88 +24,183 @@ from numba import njit, prange
 from soilbin.engine.laws.contact import soil_contact
 from soilbin.engine.options import FASTMATH
 
+BLOCK = 256  # contacts staged per law evaluation
+ROW = BLOCK + 8  # row stride of the staging buffer, padded so rows do not share cache sets
+N_IN = 27  # staged rows: 0–2 x_j − x_i, 3–6 R_i R_j m_i m_j, 7–9 v_i − v_j, 10–15 ω_i ω_j,
+# 16–19 δ0 ξ, 20–26 k1/R, 1/e², k_t factor, damping, μ_s, μ_r, cohesion
+OUT = N_IN * ROW  # first of the 13 result rows: F on i, n × F_t, a_i, a_j, μ_r F, δ0, ξ
+LANES = 32  # partial blocks are padded to a multiple of this many contacts
+PAIR_PARAMETERS = ("k1_per_radius", "inv_e2", "kt_factor", "damping", "mu_s", "mu_r", "cohesion")
+N_PARAMETERS = len(PAIR_PARAMETERS)
 
-@njit(cache=True, fastmath=FASTMATH)
-def _pair_rows(
-    lo, hi, x, v, w, radius, mass, material, start, nbr, hd0, hxi, force, torque, mroll,
-    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net,
-):  # fmt: skip
-    contacts = 0
-    for i in range(lo, hi):
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _law_block(nb, S, dt, coh_version, dashpot, use_net):
+    # one straight loop over staged contacts with fixed row offsets: vectorised by LLVM
+    # (error_model="numpy" lets divisions vectorise; staged contacts always overlap, d > 0)
+    for b in range(nb):
+        dx = S[0 * ROW + b]
+        dy = S[1 * ROW + b]
+        dz = S[2 * ROW + b]
+        ri = S[3 * ROW + b]
+        rj = S[4 * ROW + b]
+        mi = S[5 * ROW + b]
+        mj = S[6 * ROW + b]
+        rsum = ri + rj
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        nx = dx / d
+        ny = dy / d
+        nz = dz / d
+        delta = rsum - d
+        r_star = ri * rj / rsum
+        m_star = mi * mj / (mi + mj)
+        ai = ri - 0.5 * delta
+        aj = rj - 0.5 * delta
+        # velocity of i relative to j at the contact point
+        sx = ai * S[10 * ROW + b] + aj * S[13 * ROW + b]
+        sy = ai * S[11 * ROW + b] + aj * S[14 * ROW + b]
+        sz = ai * S[12 * ROW + b] + aj * S[15 * ROW + b]
+        vcx = S[7 * ROW + b] + (sy * nz - sz * ny)
+        vcy = S[8 * ROW + b] + (sz * nx - sx * nz)
+        vcz = S[9 * ROW + b] + (sx * ny - sy * nx)
+        fnet, ftx, fty, ftz, d0n, xx, xy, xz, flim = soil_contact(
+            delta, nx, ny, nz, vcx, vcy, vcz, S[16 * ROW + b], S[17 * ROW + b],
+            S[18 * ROW + b], S[19 * ROW + b], r_star, m_star, 2.0 * r_star, S[20 * ROW + b],
+            S[21 * ROW + b], S[22 * ROW + b], S[23 * ROW + b], S[24 * ROW + b],
+            S[26 * ROW + b], dt, coh_version, dashpot, use_net,
+        )  # fmt: skip
+        S[OUT + 0 * ROW + b] = -fnet * nx + ftx
+        S[OUT + 1 * ROW + b] = -fnet * ny + fty
+        S[OUT + 2 * ROW + b] = -fnet * nz + ftz
+        # torque: (a n) × F_t on i, and the same sense on j (its arm is −a_j n, force −F_t)
+        S[OUT + 3 * ROW + b] = ny * ftz - nz * fty
+        S[OUT + 4 * ROW + b] = nz * ftx - nx * ftz
+        S[OUT + 5 * ROW + b] = nx * fty - ny * ftx
+        S[OUT + 6 * ROW + b] = ai
+        S[OUT + 7 * ROW + b] = aj
+        S[OUT + 8 * ROW + b] = S[25 * ROW + b] * flim
+        S[OUT + 9 * ROW + b] = d0n
+        S[OUT + 10 * ROW + b] = xx
+        S[OUT + 11 * ROW + b] = xy
+        S[OUT + 12 * ROW + b] = xz
+
+
+@njit(cache=True)
+def _stage(i, k, hi, x, v, w, radius, mass, material, n_mat, start, nbr, hd0, hxi, S, at):
+    """Stage the contacts of rows i.. (from entry k) until the block is full or row *hi* is
+    reached; zero the history of listed pairs not in contact. Returns (i, k, nb)."""
+    nb = 0
+    while i < hi:
         ri = radius[i]
-        mi_ = mass[i]
-        ai_mat = material[i]
-        for k in range(start[i], start[i + 1]):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        while k < start[i + 1]:
+            if nb == BLOCK:
+                return i, k, nb
             j = nbr[k]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
+            dx = x[j, 0] - xi0
+            dy = x[j, 1] - xi1
+            dz = x[j, 2] - xi2
             rsum = ri + radius[j]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 >= rsum * rsum:
+            if dx * dx + dy * dy + dz * dz >= rsum * rsum:
                 hd0[k] = 0.0
                 hxi[k, 0] = 0.0
                 hxi[k, 1] = 0.0
                 hxi[k, 2] = 0.0
+                k += 1
                 continue
-            contacts += 1
-            d = np.sqrt(d2)
-            nx = dx / d
-            ny = dy / d
-            nz = dz / d
-            delta = rsum - d
-            rj = radius[j]
-            r_star = ri * rj / rsum
-            m_star = mi_ * mass[j] / (mi_ + mass[j])
-            ai = ri - 0.5 * delta
-            aj = rj - 0.5 * delta
-            # velocity of i relative to j at the contact point
-            sx = ai * w[i, 0] + aj * w[j, 0]
-            sy = ai * w[i, 1] + aj * w[j, 1]
-            sz = ai * w[i, 2] + aj * w[j, 2]
-            vcx = v[i, 0] - v[j, 0] + (sy * nz - sz * ny)
-            vcy = v[i, 1] - v[j, 1] + (sz * nx - sx * nz)
-            vcz = v[i, 2] - v[j, 2] + (sx * ny - sy * nx)
-            bj = material[j]
-            fnet, ftx, fty, ftz, d0n, xx, xy, xz, flim = soil_contact(
-                delta, nx, ny, nz, vcx, vcy, vcz, hd0[k], hxi[k, 0], hxi[k, 1],
-                hxi[k, 2], r_star, m_star, 2.0 * r_star, k1r[ai_mat, bj], inv_e2[ai_mat, bj],
-                ktf[ai_mat, bj], damp[ai_mat, bj], mu_s[ai_mat, bj], coh[ai_mat, bj], dt,
-                coh_version, dashpot, use_net,
-            )  # fmt: skip
-            hd0[k] = d0n
-            hxi[k, 0] = xx
-            hxi[k, 1] = xy
-            hxi[k, 2] = xz
-            fx = -fnet * nx + ftx
-            fy = -fnet * ny + fty
-            fz = -fnet * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
-            # torque: (a n) × F_t on i, and the same sense on j (its arm is −a_j n, force −F_t)
-            tx = ny * ftz - nz * fty
-            ty = nz * ftx - nx * ftz
-            tz = nx * fty - ny * ftx
-            torque[i, 0] += ai * tx
-            torque[i, 1] += ai * ty
-            torque[i, 2] += ai * tz
-            torque[j, 0] += aj * tx
-            torque[j, 1] += aj * ty
-            torque[j, 2] += aj * tz
-            mr = mu_r[ai_mat, bj] * flim
-            mroll[i] += mr * ai
-            mroll[j] += mr * aj
-    return contacts
+            S[0 * ROW + nb] = dx
+            S[1 * ROW + nb] = dy
+            S[2 * ROW + nb] = dz
+            S[3 * ROW + nb] = ri
+            S[4 * ROW + nb] = radius[j]
+            S[5 * ROW + nb] = mass[i]
+            S[6 * ROW + nb] = mass[j]
+            S[7 * ROW + nb] = v[i, 0] - v[j, 0]
+            S[8 * ROW + nb] = v[i, 1] - v[j, 1]
+            S[9 * ROW + nb] = v[i, 2] - v[j, 2]
+            S[10 * ROW + nb] = w[i, 0]
+            S[11 * ROW + nb] = w[i, 1]
+            S[12 * ROW + nb] = w[i, 2]
+            S[13 * ROW + nb] = w[j, 0]
+            S[14 * ROW + nb] = w[j, 1]
+            S[15 * ROW + nb] = w[j, 2]
+            S[16 * ROW + nb] = hd0[k]
+            S[17 * ROW + nb] = hxi[k, 0]
+            S[18 * ROW + nb] = hxi[k, 1]
+            S[19 * ROW + nb] = hxi[k, 2]
+            at[0, nb] = i
+            at[1, nb] = j
+            at[2, nb] = k
+            at[3, nb] = material[i] * n_mat + material[j]
+            nb += 1
+            k += 1
+        i += 1
+        if i < hi:
+            k = start[i]
+    return i, k, nb
+
+
+@njit(cache=True)
+def _stage_parameters(nb, S, parameters, at, uniform):
+    # pair parameters by pair type; with one pair type the rows were filled once per chunk
+    if uniform:
+        return
+    for q in range(N_PARAMETERS):
+        for b in range(nb):
+            S[(20 + q) * ROW + b] = parameters[q, at[3, b]]
+
+
+@njit(cache=True)
+def _pad(nb, S):
+    # copy the last staged contact into the lanes up to a multiple of LANES
+    full = min(BLOCK, (nb + LANES - 1) // LANES * LANES)
+    for r in range(N_IN):
+        for b in range(nb, full):
+            S[r * ROW + b] = S[r * ROW + nb - 1]
+    return full
+
+
+@njit(cache=True)
+def _scatter(nb, S, at, hd0, hxi, force, torque, mroll):
+    for b in range(nb):
+        i = at[0, b]
+        j = at[1, b]
+        k = at[2, b]
+        hd0[k] = S[OUT + 9 * ROW + b]
+        hxi[k, 0] = S[OUT + 10 * ROW + b]
+        hxi[k, 1] = S[OUT + 11 * ROW + b]
+        hxi[k, 2] = S[OUT + 12 * ROW + b]
+        fx = S[OUT + 0 * ROW + b]
+        fy = S[OUT + 1 * ROW + b]
+        fz = S[OUT + 2 * ROW + b]
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        force[j, 0] -= fx
+        force[j, 1] -= fy
+        force[j, 2] -= fz
+        ai = S[OUT + 6 * ROW + b]
+        aj = S[OUT + 7 * ROW + b]
+        tx = S[OUT + 3 * ROW + b]
+        ty = S[OUT + 4 * ROW + b]
+        tz = S[OUT + 5 * ROW + b]
+        torque[i, 0] += ai * tx
+        torque[i, 1] += ai * ty
+        torque[i, 2] += ai * tz
+        torque[j, 0] += aj * tx
+        torque[j, 1] += aj * ty
+        torque[j, 2] += aj * tz
+        mr = S[OUT + 8 * ROW + b]
+        mroll[i] += mr * ai
+        mroll[j] += mr * aj
 
 
 @njit(parallel=True, cache=True)
 def _pair_phase(
     phase, chunk, x, v, w, radius, mass, material, start, nbr, hd0, hxi, force, torque, mroll,
-    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net,
+    parameters, n_mat, uniform, dt, coh_version, dashpot, use_net,
 ):  # fmt: skip
     n = x.shape[0]
     nchunks = (n + chunk - 1) // chunk
@@ -103,11 +208,25 @@ def _pair_phase(
     found = np.zeros(max(ntasks, 1), np.int64)
     for t in prange(ntasks):
         c = 2 * t + phase
-        found[t] = _pair_rows(
-            c * chunk, min(n, (c + 1) * chunk), x, v, w, radius, mass, material, start, nbr,
-            hd0, hxi, force, torque, mroll, k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt,
-            coh_version, dashpot, use_net,
-        )  # fmt: skip
+        S = np.empty((N_IN + 13) * ROW)
+        at = np.empty((4, BLOCK), np.int64)
+        if uniform >= 0:
+            for q in range(N_PARAMETERS):
+                S[(20 + q) * ROW : (20 + q) * ROW + BLOCK] = parameters[q, uniform]
+        i = c * chunk
+        hi = min(n, (c + 1) * chunk)
+        k = start[i]
+        total = 0
+        while i < hi:
+            i, k, nb = _stage(i, k, hi, x, v, w, radius, mass, material, n_mat, start, nbr,
+                              hd0, hxi, S, at)  # fmt: skip
+            if nb == 0:
+                continue
+            _stage_parameters(nb, S, parameters, at, uniform >= 0)
+            _law_block(_pad(nb, S), S, dt, coh_version, dashpot, use_net)
+            _scatter(nb, S, at, hd0, hxi, force, torque, mroll)
+            total += nb
+        found[t] = total
     return found.sum()
 
 
@@ -136,13 +255,19 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads) -> int:
     """
     p = sim_arrays
     n = len(p["radius"])
+    if n == 0:
+        return 0
     chunk = chunk_length(n, nl.max_index_distance, threads)
+    n_mat = len(tables["k1_per_radius"])
+    parameters = np.ascontiguousarray([tables[k].ravel() for k in PAIR_PARAMETERS])
+    material = p["material"]
+    first = int(material.min())
+    uniform = first * n_mat + first if first == int(material.max()) else -1
     args = (
-        p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"],
-        p["material"], nl.start, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"],
-        p["rolling"], tables["k1_per_radius"], tables["inv_e2"], tables["kt_factor"],
-        tables["damping"], tables["mu_s"], tables["mu_r"], tables["cohesion"], dt,
-        options.cohesion_code, options.normal_dashpot, options.limits_use_net_force,
+        p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"], material,
+        nl.start, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"], p["rolling"],
+        parameters, n_mat, uniform, dt, options.cohesion_code, options.normal_dashpot,
+        options.limits_use_net_force,
     )  # fmt: skip
     contacts = _pair_phase(0, chunk, *args)
     if chunk < n:

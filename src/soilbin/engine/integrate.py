@@ -43,7 +43,7 @@ def kick_drift(
 ):  # fmt: skip
     """The first half of a Verlet step in one pass: v += ½Δt (F/m + g), ω likewise (with
     rolling resistance), x += Δt v; zero the force accumulators; return the largest squared
-    displacement since the last neighbour-list build, m².
+    displacement since the last neighbour-list build, m² (NaN if some position is not finite).
 
     With ``kicks=2`` the previous step's closing half kick (same forces) is applied first, in
     the same pass: the arithmetic of :func:`half_kick` followed by ``kicks=1``, bit for bit.
@@ -73,7 +73,7 @@ def kick_drift(
             dy = x[i, 1] - x_build[i, 1]
             dz = x[i, 2] - x_build[i, 2]
             d2 = dx * dx + dy * dy + dz * dz
-            if d2 > m:
+            if d2 > m or d2 != d2:  # a NaN sticks, so the caller sees a broken state
                 m = d2
             force[i, 0] = 0.0
             force[i, 1] = 0.0

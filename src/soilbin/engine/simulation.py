@@ -76,7 +76,8 @@ class Simulation:
     threads : int, optional
         Worker threads (default: all cores).
     skin : float, optional
-        Verlet skin, m (default 0.1 × the mean diameter).
+        Verlet skin, m (default 0.15 × the mean diameter: the fastest setting of
+        ``soilbin bench engine``, see benchmarks/RESULTS.md).
     neighbor_capacity, geometry_capacity : int
         Slots per particle; overflow raises a :class:`~soilbin.errors.CapacityError`.
     domain : (lo, hi), optional
@@ -141,7 +142,7 @@ class Simulation:
         )  # fmt: skip
         self.dt = self.time_step.dt
         if skin is None:
-            skin = 0.2 * float(np.mean(particles.radius)) if len(particles) else 0.0
+            skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
         self.neighbors = NeighborList(neighbor_capacity, skin)
         self.geometry.skin = self.neighbors.skin
         self.time = 0.0
@@ -278,6 +279,11 @@ class Simulation:
         self.timings["integrate"] += _time.perf_counter() - t0
         self.time += self.dt
         self.steps += 1
+        if not math.isfinite(moved2):
+            raise FloatingPointError(
+                f"particle positions became non-finite at step {self.steps} (t = {self.time} s): "
+                "two particle centres coincide or the time step is far too large"
+            )
         if moved2 > (0.5 * self.neighbors.skin) ** 2:
             self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces=False)
         self._compute_forces()
