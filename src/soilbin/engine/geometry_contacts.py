@@ -48,6 +48,8 @@ class GeometryContacts:
         self.delta0 = np.zeros((0, self.capacity))
         self.spring = np.zeros((0, self.capacity, 3))
         self.count = np.zeros(0, np.int64)
+        self._current = (self.key, self.delta0, self.spring, self.count)
+        self._spare = self._current
         self.planes = [g for g in self.geometries if isinstance(g, Plane)]
         self.cylinders = [g for g in self.geometries if isinstance(g, Cylinder)]
         self.meshes = [g for g in self.geometries if isinstance(g, TriangleMesh)]
@@ -70,14 +72,23 @@ class GeometryContacts:
         self.delta0 = np.zeros((n, self.capacity))
         self.spring = np.zeros((n, self.capacity, 3))
         self.count = np.zeros(n, np.int64)
+        self._current = (self.key, self.delta0, self.spring, self.count)
+        self._spare = self._current
         self.invalidate()
 
     def reorder(self, order: np.ndarray) -> None:
         """Apply the particles' new-to-old permutation (or selection) to the history."""
         order = np.ascontiguousarray(order, np.int64)
-        self.key, self.delta0, self.spring, self.count = take_history(
-            order, self.count, self.key, self.delta0, self.spring
-        )
+        n = len(order)
+        spare = self._spare  # reused, like the neighbour list's buffers, to spare fresh pages
+        if len(spare[3]) < n or spare is self._current:
+            spare = (np.empty((n, self.capacity), np.int64), np.empty((n, self.capacity)),
+                     np.empty((n, self.capacity, 3)), np.empty(n, np.int64))  # fmt: skip
+        new = tuple(a[:n] for a in spare)
+        take_history(order, self.count, self.key, self.delta0, self.spring, *new)
+        self._spare = self._current
+        self._current = spare
+        self.key, self.delta0, self.spring, self.count = new
         self.invalidate()
 
     def invalidate(self) -> None:
@@ -219,6 +230,8 @@ class GeometryContacts:
         self.spring = np.ascontiguousarray(arrays["geo_spring"])
         self.count = np.ascontiguousarray(arrays["geo_count"])
         self.last = np.ascontiguousarray(arrays["geo_last"])
+        self._current = (self.key, self.delta0, self.spring, self.count)
+        self._spare = self._current
         self.invalidate()
 
 

@@ -408,24 +408,21 @@ def near_geometry(
 
 
 @njit(parallel=True, cache=True)
-def take_history(order, count, key, delta0, spring):
-    """The geometry history rows *order* (new-to-old): the ``count`` used slots of each row
-    are copied, the others left undefined (the kernel reads only used slots).
+def take_history(order, count, key, delta0, spring, new_key, new_d0, new_spring, new_count):
+    """Copy the geometry history rows *order* (new-to-old) into the ``new_`` arrays: the
+    ``count`` used slots of each row; the others are left as they were (the kernel reads only
+    used slots).
 
     Examples
     --------
     >>> key = np.array([[7, 0], [0, 0]]); d0 = np.array([[1e-5, 0], [0, 0]])
-    >>> out = take_history(np.array([1, 0]), np.array([1, 0]), key, d0, np.zeros((2, 2, 3)))
+    >>> out = (np.zeros((2, 2), np.int64), np.zeros((2, 2)), np.zeros((2, 2, 3)),
+    ...        np.zeros(2, np.int64))
+    >>> take_history(np.array([1, 0]), np.array([1, 0]), key, d0, np.zeros((2, 2, 3)), *out)
     >>> int(out[0][1, 0]), float(out[1][1, 0]), out[3].tolist()
     (7, 1e-05, [0, 1])
     """
-    n = order.shape[0]
-    cap = key.shape[1]
-    new_key = np.empty((n, cap), np.int64)
-    new_d0 = np.empty((n, cap))
-    new_spring = np.empty((n, cap, 3))
-    new_count = np.empty(n, np.int64)
-    for i in prange(n):
+    for i in prange(order.shape[0]):
         o = order[i]
         c = count[o]
         new_count[i] = c
@@ -435,7 +432,6 @@ def take_history(order, count, key, delta0, spring):
             new_spring[i, u, 0] = spring[o, u, 0]
             new_spring[i, u, 1] = spring[o, u, 1]
             new_spring[i, u, 2] = spring[o, u, 2]
-    return new_key, new_d0, new_spring, new_count
 
 
 @njit(parallel=True, cache=True)

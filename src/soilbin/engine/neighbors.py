@@ -254,6 +254,10 @@ class NeighborList:
         self.max_index_distance = 0
         self.builds = 0
         self._slots = np.zeros((0, self.capacity), np.int32)
+        # two sets of list buffers, reused build after build: large fresh allocations are
+        # fresh pages, and first-touching them costs more than the build itself at 1 M
+        self._current = (self.nbr, self.delta0, self.spring)
+        self._spare = self._current
 
     def row_lengths(self) -> np.ndarray:
         """Number of listed neighbours of each particle."""
@@ -294,16 +298,25 @@ class NeighborList:
             )
         start = np.zeros(n + 1, np.int64)
         np.cumsum(count, out=start[1:])
-        nbr = np.empty(int(start[-1]), np.int32)
+        nbr, d0, xi = self._next_buffers(int(start[-1]))
         _compact(self._slots, count, start, nbr)
-        d0 = np.empty(len(nbr))
-        xi = np.empty((len(nbr), 3))
         _carry_history(start, nbr, np.ascontiguousarray(source[order]), self.start, self.nbr,
                        self.delta0, self.spring, d0, xi)  # fmt: skip
         self.start, self.nbr, self.delta0, self.spring = start, nbr, d0, xi
         self.max_index_distance = int(_max_index_distance(start, nbr))
         self.builds += 1
         return order
+
+    def _next_buffers(self, entries: int):
+        """Views of *entries* rows of the spare buffers (grown when short) for the list being
+        built; the current list's buffers, still read by the build, become the spare set."""
+        nbr, d0, xi = self._spare
+        if len(nbr) < entries:
+            size = int(entries * 1.2) + 64
+            nbr, d0, xi = np.empty(size, np.int32), np.empty(size), np.empty((size, 3))
+        self._spare = self._current
+        self._current = (nbr, d0, xi)
+        return nbr[:entries], d0[:entries], xi[:entries]
 
     def arrays(self) -> dict[str, np.ndarray]:
         """List and history arrays by name (for checkpoints)."""
@@ -320,4 +333,5 @@ class NeighborList:
         self.nbr = np.ascontiguousarray(arrays["nbr"])
         self.delta0 = np.ascontiguousarray(arrays["nbr_delta0"])
         self.spring = np.ascontiguousarray(arrays["nbr_spring"])
+        self._current = (self.nbr, self.delta0, self.spring)
         self.max_index_distance = int(_max_index_distance(self.start, self.nbr))
