@@ -4,9 +4,10 @@ Race-free on many threads by chunk colouring: the cell-sorted particles are cut 
 longer than the list's largest index distance D, so a pair (i, j > i) starting in chunk c
 writes only to chunks c and c + 1; all even chunks run in parallel, then all odd ones.
 
-Within a chunk the contact law runs on SIMD lanes: the listed pairs are checked for overlap
-and the ones in contact are staged, a block at a time, into one buffer of rows (relative
-position and velocity, spins, radii, masses, history, pair parameters); the law
+Within a chunk the contact law runs on SIMD lanes: the list's entries are walked flat (each
+entry knows its row) and, without branches, the ones in contact are staged, a block at a
+time, into one buffer of rows (relative position and velocity, spins, radii, masses, history,
+pair parameters); the law
 (:func:`soilbin.engine.laws.contact.soil_contact`, the same function the geometry contacts use)
 runs over the block as one loop the compiler vectorises; then the forces, torques, rolling
 limits and new history are scattered back in list order. Partial blocks are padded to whole
@@ -86,60 +87,52 @@ def _law_block(nb, S, dt, coh_version, dashpot, use_net):
 
 
 @njit(cache=True)
-def _stage(i, k, hi, x, v, w, radius, mass, material, n_mat, start, nbr, hd0, hxi, S, at):
-    """Stage the contacts of rows i.. (from entry k) until the block is full or row *hi* is
-    reached; zero the history of listed pairs not in contact. Returns (i, k, nb)."""
+def _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi, S, at):
+    """Stage the list entries e.. that are in contact until the block is full or entry *end*
+    is reached; returns (e, nb). Branch-free: every entry is written to the next lane, which
+    only a contact keeps, and every entry's history is zeroed after it is read (contacts get
+    theirs back from the law)."""
     nb = 0
-    while i < hi:
+    while e < end and nb < BLOCK:
+        i = owner[e]
+        j = nbr[e]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
         ri = radius[i]
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        while k < start[i + 1]:
-            if nb == BLOCK:
-                return i, k, nb
-            j = nbr[k]
-            dx = x[j, 0] - xi0
-            dy = x[j, 1] - xi1
-            dz = x[j, 2] - xi2
-            rsum = ri + radius[j]
-            if dx * dx + dy * dy + dz * dz >= rsum * rsum:
-                hd0[k] = 0.0
-                hxi[k, 0] = 0.0
-                hxi[k, 1] = 0.0
-                hxi[k, 2] = 0.0
-                k += 1
-                continue
-            S[0 * ROW + nb] = dx
-            S[1 * ROW + nb] = dy
-            S[2 * ROW + nb] = dz
-            S[3 * ROW + nb] = ri
-            S[4 * ROW + nb] = radius[j]
-            S[5 * ROW + nb] = mass[i]
-            S[6 * ROW + nb] = mass[j]
-            S[7 * ROW + nb] = v[i, 0] - v[j, 0]
-            S[8 * ROW + nb] = v[i, 1] - v[j, 1]
-            S[9 * ROW + nb] = v[i, 2] - v[j, 2]
-            S[10 * ROW + nb] = w[i, 0]
-            S[11 * ROW + nb] = w[i, 1]
-            S[12 * ROW + nb] = w[i, 2]
-            S[13 * ROW + nb] = w[j, 0]
-            S[14 * ROW + nb] = w[j, 1]
-            S[15 * ROW + nb] = w[j, 2]
-            S[16 * ROW + nb] = hd0[k]
-            S[17 * ROW + nb] = hxi[k, 0]
-            S[18 * ROW + nb] = hxi[k, 1]
-            S[19 * ROW + nb] = hxi[k, 2]
-            at[0, nb] = i
-            at[1, nb] = j
-            at[2, nb] = k
-            at[3, nb] = material[i] * n_mat + material[j]
-            nb += 1
-            k += 1
-        i += 1
-        if i < hi:
-            k = start[i]
-    return i, k, nb
+        rj = radius[j]
+        S[0 * ROW + nb] = dx
+        S[1 * ROW + nb] = dy
+        S[2 * ROW + nb] = dz
+        S[3 * ROW + nb] = ri
+        S[4 * ROW + nb] = rj
+        S[5 * ROW + nb] = mass[i]
+        S[6 * ROW + nb] = mass[j]
+        S[7 * ROW + nb] = v[i, 0] - v[j, 0]
+        S[8 * ROW + nb] = v[i, 1] - v[j, 1]
+        S[9 * ROW + nb] = v[i, 2] - v[j, 2]
+        S[10 * ROW + nb] = w[i, 0]
+        S[11 * ROW + nb] = w[i, 1]
+        S[12 * ROW + nb] = w[i, 2]
+        S[13 * ROW + nb] = w[j, 0]
+        S[14 * ROW + nb] = w[j, 1]
+        S[15 * ROW + nb] = w[j, 2]
+        S[16 * ROW + nb] = hd0[e]
+        S[17 * ROW + nb] = hxi[e, 0]
+        S[18 * ROW + nb] = hxi[e, 1]
+        S[19 * ROW + nb] = hxi[e, 2]
+        hd0[e] = 0.0
+        hxi[e, 0] = 0.0
+        hxi[e, 1] = 0.0
+        hxi[e, 2] = 0.0
+        at[0, nb] = i
+        at[1, nb] = j
+        at[2, nb] = e
+        at[3, nb] = material[i] * n_mat + material[j]
+        rsum = ri + rj
+        nb += dx * dx + dy * dy + dz * dz < rsum * rsum
+        e += 1
+    return e, nb
 
 
 @njit(cache=True)
@@ -199,8 +192,8 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll):
 
 @njit(parallel=True, cache=True)
 def _pair_phase(
-    phase, chunk, x, v, w, radius, mass, material, start, nbr, hd0, hxi, force, torque, mroll,
-    parameters, n_mat, uniform, dt, coh_version, dashpot, use_net,
+    phase, chunk, x, v, w, radius, mass, material, start, owner, nbr, hd0, hxi, force, torque,
+    mroll, parameters, n_mat, uniform, dt, coh_version, dashpot, use_net,
 ):  # fmt: skip
     n = x.shape[0]
     nchunks = (n + chunk - 1) // chunk
@@ -213,13 +206,12 @@ def _pair_phase(
         if uniform >= 0:
             for q in range(N_PARAMETERS):
                 S[(20 + q) * ROW : (20 + q) * ROW + BLOCK] = parameters[q, uniform]
-        i = c * chunk
-        hi = min(n, (c + 1) * chunk)
-        k = start[i]
+        e = start[c * chunk]
+        end = start[min(n, (c + 1) * chunk)]
         total = 0
-        while i < hi:
-            i, k, nb = _stage(i, k, hi, x, v, w, radius, mass, material, n_mat, start, nbr,
-                              hd0, hxi, S, at)  # fmt: skip
+        while e < end:
+            e, nb = _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi,
+                           S, at)  # fmt: skip
             if nb == 0:
                 continue
             _stage_parameters(nb, S, parameters, at, uniform >= 0)
@@ -265,7 +257,7 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads) -> int:
     uniform = first * n_mat + first if first == int(material.max()) else -1
     args = (
         p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"], material,
-        nl.start, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"], p["rolling"],
+        nl.start, nl.owner, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"], p["rolling"],
         parameters, n_mat, uniform, dt, options.cohesion_code, options.normal_dashpot,
         options.limits_use_net_force,
     )  # fmt: skip

@@ -163,11 +163,12 @@ def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, 
 
 
 @njit(parallel=True, cache=True)
-def _compact(slots, count, start, nbr):
+def _compact(slots, count, start, nbr, owner):
     for i in prange(count.shape[0]):
         at = start[i]
         for k in range(count[i]):
             nbr[at + k] = slots[i, k]
+            owner[at + k] = i
 
 
 @njit(parallel=True, cache=True)
@@ -234,6 +235,8 @@ class NeighborList:
     nbr, delta0, spring : ndarray
         Neighbour index (int32), plastic overlap (m) and tangential spring (m, (E, 3)) of
         each entry.
+    owner : ndarray of int32 (E,)
+        Row of each entry (``i`` of the pair).
 
     Examples
     --------
@@ -258,6 +261,8 @@ class NeighborList:
         # fresh pages, and first-touching them costs more than the build itself at 1 M
         self._current = (self.nbr, self.delta0, self.spring)
         self._spare = self._current
+        self.owner = np.zeros(0, np.int32)  # row of each entry (for loops over entries)
+        self._owner = self.owner
 
     def row_lengths(self) -> np.ndarray:
         """Number of listed neighbours of each particle."""
@@ -299,7 +304,10 @@ class NeighborList:
         start = np.zeros(n + 1, np.int64)
         np.cumsum(count, out=start[1:])
         nbr, d0, xi = self._next_buffers(int(start[-1]))
-        _compact(self._slots, count, start, nbr)
+        if len(self._owner) < len(nbr):
+            self._owner = np.empty(len(self._current[0]), np.int32)
+        self.owner = self._owner[: len(nbr)]
+        _compact(self._slots, count, start, nbr, self.owner)
         _carry_history(start, nbr, np.ascontiguousarray(source[order]), self.start, self.nbr,
                        self.delta0, self.spring, d0, xi)  # fmt: skip
         self.start, self.nbr, self.delta0, self.spring = start, nbr, d0, xi
@@ -334,4 +342,7 @@ class NeighborList:
         self.delta0 = np.ascontiguousarray(arrays["nbr_delta0"])
         self.spring = np.ascontiguousarray(arrays["nbr_spring"])
         self._current = (self.nbr, self.delta0, self.spring)
+        self._owner = self.owner = np.repeat(
+            np.arange(len(self.start) - 1, dtype=np.int32), np.diff(self.start)
+        )
         self.max_index_distance = int(_max_index_distance(self.start, self.nbr))
