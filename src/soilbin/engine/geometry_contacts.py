@@ -80,7 +80,9 @@ class GeometryContacts:
         """Apply the particles' new-to-old permutation (or selection) to the history."""
         order = np.ascontiguousarray(order, np.int64)
         n = len(order)
-        spare = self._spare  # reused, like the neighbour list's buffers, to spare fresh pages
+        # two sets of history buffers, reused reorder after reorder like the neighbour list's
+        # (at 1 M particles fresh pages for 250 MB cost more than the reorder itself)
+        spare = self._spare
         if len(spare[3]) < n or spare is self._current:
             spare = (np.empty((n, self.capacity), np.int64), np.empty((n, self.capacity)),
                      np.empty((n, self.capacity, 3)), np.empty(n, np.int64))  # fmt: skip

@@ -217,6 +217,9 @@ def _max_index_distance(start, nbr):
     return best.max()
 
 
+SEARCH_WIDTH = 16  # search rows hold this many neighbours, widened (up to capacity) if needed
+
+
 class NeighborList:
     """Half Verlet list (CSR rows) with per-pair contact history.
 
@@ -256,7 +259,7 @@ class NeighborList:
         self.spring = np.zeros((0, 3))
         self.max_index_distance = 0
         self.builds = 0
-        self._slots = np.zeros((0, self.capacity), np.int32)
+        self._slots = np.zeros((0, min(self.capacity, SEARCH_WIDTH)), np.int32)
         # two sets of list buffers, reused build after build: large fresh allocations are
         # fresh pages, and first-touching them costs more than the build itself at 1 M
         self._current = (self.nbr, self.delta0, self.spring)
@@ -291,16 +294,20 @@ class NeighborList:
         r = take_rows(radius, order)
         n = len(r)
         if self._slots.shape[0] < n:
-            self._slots = np.empty((int(n * 1.1) + 16, self.capacity), np.int32)
+            self._slots = np.empty((int(n * 1.1) + 16, self._slots.shape[1]), np.int32)
         count = np.empty(n, np.int64)
         _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
-        if n and count.max() > self.capacity:
-            worst = int(count.argmax())
+        most = int(count.max()) if n else 0
+        if most > self.capacity:
             raise CapacityError(
                 f"neighbour capacity {self.capacity} per particle exceeded: a particle has "
-                f"{int(count[worst])} neighbours within R_i + R_j + skin; raise "
-                f"neighbor_capacity (or reduce the skin, {self.skin} m)"
+                f"{most} neighbours within R_i + R_j + skin; raise neighbor_capacity (or "
+                f"reduce the skin, {self.skin} m)"
             )
+        if most >= self._slots.shape[1]:  # rare: widen the search rows and search again
+            # (one spare column: the branch-free append writes each candidate at index count)
+            self._slots = np.empty((self._slots.shape[0], most + 1), np.int32)
+            _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
         start = np.zeros(n + 1, np.int64)
         np.cumsum(count, out=start[1:])
         nbr, d0, xi = self._next_buffers(int(start[-1]))
@@ -320,7 +327,7 @@ class NeighborList:
         built; the current list's buffers, still read by the build, become the spare set."""
         nbr, d0, xi = self._spare
         if len(nbr) < entries:
-            size = int(entries * 1.2) + 64
+            size = int(entries * 1.1) + 64
             nbr, d0, xi = np.empty(size, np.int32), np.empty(size), np.empty((size, 3))
         self._spare = self._current
         self._current = (nbr, d0, xi)
