@@ -99,10 +99,10 @@ class GeometryContacts:
 
     def _placement(self, t: float):
         """Plane points and normals, cylinder bases and axes, and triangles at *t* (m)."""
-        pp = np.array([p.transform(np.array([p.point], float), t)[0] for p in self.planes])
-        pn = np.array([p.motion.rotation(t) @ p.unit_normal() for p in self.planes])
-        cb = np.array([c.transform(np.array([c.base], float), t)[0] for c in self.cylinders])
-        ca = np.array([c.motion.rotation(t) @ _unit(c.axis) for c in self.cylinders])
+        pp = np.array([_placed(p, p.point, t) for p in self.planes], float)
+        pn = np.array([_turned(p, p.unit_normal(), t) for p in self.planes], float)
+        cb = np.array([_placed(c, c.base, t) for c in self.cylinders], float)
+        ca = np.array([_turned(c, _unit(c.axis), t) for c in self.cylinders], float)
         if self.meshes:
             tri = np.ascontiguousarray(np.concatenate([m.triangles(t) for m in self.meshes]))
         else:
@@ -154,6 +154,9 @@ class GeometryContacts:
         omega = np.zeros((max(g, 1), 3))
         center = np.zeros((max(g, 1), 3))
         for k, geo in enumerate(self.geometries):
+            if geo.motion.is_still:
+                center[k] = geo.motion.center
+                continue
             vel[k] = geo.motion.velocity_at(t)
             omega[k] = geo.motion.omega_at(t)
             center[k] = geo.reference_point(t)
@@ -235,6 +238,20 @@ class GeometryContacts:
         self._current = (self.key, self.delta0, self.spring, self.count)
         self._spare = self._current
         self.invalidate()
+
+
+def _placed(geometry, point, t: float):
+    """*point* (given at time 0) of *geometry* at *t*, m."""
+    if geometry.motion.is_still:
+        return point
+    return geometry.transform(np.array([point], float), t)[0]
+
+
+def _turned(geometry, direction, t: float):
+    """*direction* (at time 0) of *geometry* turned to *t*."""
+    if geometry.motion.is_still or not any(geometry.motion.angular_velocity):
+        return direction
+    return geometry.motion.rotation(t) @ direction
 
 
 def _unit(v) -> np.ndarray:

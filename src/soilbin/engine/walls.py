@@ -53,6 +53,11 @@ class Motion:
                 raise InputError("motion.schedule.times", times.tolist(), "at least 2, increasing")
             self.schedule = (times, disp)
 
+    @property
+    def is_still(self) -> bool:
+        """True when this motion never moves its geometry (no velocity, spin or schedule)."""
+        return self.schedule is None and not any(self.velocity) and not any(self.angular_velocity)
+
     def _active(self, t):
         return min(max(t, self.start_time), self.stop_time) - self.start_time
 
