@@ -94,20 +94,27 @@ def main() -> None:
             law=f"hooke {kn} 0.05 tangential linear_history {0.95 * kn} 1.0 0.6",
             xlo=lo[0], xhi=hi[0], ylo=lo[1], yhi=hi[1], zlo=lo[2],
         ))  # fmt: skip
-        command = ["mpirun", "--allow-run-as-root", "-np", str(args.ranks), lmp, "-in",
-                   str(script), "-log", str(Path(tmp) / "log.lammps")]  # fmt: skip
-        out = subprocess.run(command, capture_output=True, text=True, cwd=tmp, check=False)
-        pattern = r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms"
-        match = re.search(pattern, out.stdout)
-        if not match:
-            result["lammps"] = "failed: " + (out.stderr or out.stdout)[-2000:]
-            print(json.dumps(result))
-            return
-        loop, procs, steps, atoms = (float(match[1]), int(match[2]), int(match[3]), int(match[4]))
-        theirs = atoms * steps / loop
-        result.update(lammps_particle_steps_per_second=theirs, lammps_ranks=procs,
+        theirs, failure = run_lammps(lmp, script, args.ranks, tmp)
+    if failure:
+        result["lammps"] = failure
+    else:
+        result.update(lammps_particle_steps_per_second=theirs, lammps_ranks=args.ranks,
                       ratio_soilbin_over_lammps=ours / theirs)  # fmt: skip
     print(json.dumps(result))
+
+
+def run_lammps(lmp: str, script: Path, ranks: int, workdir, variables=()) -> tuple:
+    """Run *script* on *ranks* MPI ranks; return (particle-steps per second from its "Loop
+    time" line, None) or (None, the reason it failed)."""
+    command = ["mpirun", "--allow-run-as-root", "-np", str(ranks), lmp, *variables, "-in",
+               str(script), "-log", str(Path(workdir) / "log.lammps")]  # fmt: skip
+    out = subprocess.run(command, capture_output=True, text=True, cwd=workdir, check=False)
+    pattern = r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms"
+    match = re.search(pattern, out.stdout)
+    if not match:
+        return None, "failed: " + (out.stderr or out.stdout)[-2000:]
+    loop, steps, atoms = float(match[1]), int(match[3]), int(match[4])
+    return atoms * steps / loop, None
 
 
 if __name__ == "__main__":
