@@ -230,3 +230,38 @@ def test_deferring_the_closing_half_kick_leaves_the_trajectory_unchanged(settled
     assert ran.steps == stepped.steps == 100
     for key in ("position", "velocity", "angular_velocity"):
         np.testing.assert_array_equal(ran.p[key], stepped.p[key])
+
+
+def _wall_history_by_id(sim):
+    g = sim.geometry
+    ids = sim.p["ids"][g.rows]
+    return {
+        int(i): (int(c), np.concatenate([k[:c], d[:c]])) for i, c, k, d in
+        zip(ids, g.count, g.key.astype(float), g.delta0, strict=True)
+    }  # fmt: skip
+
+
+def test_wall_contact_history_follows_its_particle_through_deletion(settled_bed):
+    sim = copy.deepcopy(settled_bed)
+    before = _wall_history_by_id(sim)
+    assert sum(c for c, _ in before.values()) > 20  # particles on the floor and walls
+    top = float(np.median(sim.p["position"][:, 2]))
+    removed = sim.delete_above(top)
+    assert removed > 0
+    after = _wall_history_by_id(sim)
+    survivors = set(sim.p["ids"].tolist())
+    for pid, (c, keys_and_overlaps) in before.items():
+        if pid in survivors and c:
+            assert after[pid][0] == c
+            np.testing.assert_array_equal(after[pid][1], keys_and_overlaps)
+
+
+def test_geometry_history_of_the_first_checkpoint_format_loads():
+    g = GeometryContacts(box_walls((0, 0, 0), (0.1, 0.1, 0.1), 1))
+    count = np.array([0, 2, 0, 1])
+    spring = np.arange(4 * 6 * 3, dtype=float).reshape(4, 6, 3)
+    g.load_arrays({"geo_count": count, "geo_key": np.ones((4, 6), np.int64),
+                   "geo_delta0": np.zeros((4, 6)), "geo_spring": spring,
+                   "geo_last": np.zeros((5, 7))})  # fmt: skip
+    assert g.rows.tolist() == [1, 3] and g.count.tolist() == [2, 1]
+    np.testing.assert_array_equal(g.spring[1], spring[3])

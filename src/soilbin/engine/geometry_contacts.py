@@ -8,6 +8,12 @@ more than half the skin since: between list rebuilds a particle moves at most ha
 from where the list was built, so at most one skin from where the near set was found, and the
 geometry at most half the skin, so every particle within R + 1.5 skin of a geometry is kept.
 A geometry turned (a rotated plane or cylinder axis) is found again every step it turns.
+
+The contact history (plastic overlap and tangential spring per contact slot) is kept only for
+the near particles, one row each, in their order: a particle farther than R from every
+geometry has no contact to remember. When the near set is found again, rows move to their
+particle's new place by a sorted search; when the particles are reordered or deleted, the rows
+follow their particles.
 """
 
 from __future__ import annotations
@@ -19,7 +25,6 @@ from soilbin.engine.geometry_kernels import (
     geometry_forces,
     near_geometry,
     near_triangles,
-    take_history,
 )
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
@@ -44,12 +49,7 @@ class GeometryContacts:
             raise InputError("geometries", names, "unique names")
         self.geometries = list(geometries)
         self.capacity = int(capacity)
-        self.key = np.zeros((0, self.capacity), np.int64)
-        self.delta0 = np.zeros((0, self.capacity))
-        self.spring = np.zeros((0, self.capacity, 3))
-        self.count = np.zeros(0, np.int64)
-        self._current = (self.key, self.delta0, self.spring, self.count)
-        self._spare = self._current
+        self._empty_history()
         self.planes = [g for g in self.geometries if isinstance(g, Plane)]
         self.cylinders = [g for g in self.geometries if isinstance(g, Cylinder)]
         self.meshes = [g for g in self.geometries if isinstance(g, TriangleMesh)]
@@ -66,31 +66,31 @@ class GeometryContacts:
         self._found_at = None  # geometry placement when they were found
         self._triangles = None  # candidate triangles of each near particle (CSR)
 
+    def _empty_history(self) -> None:
+        self.rows = np.zeros(0, np.int64)  # particle of each history row, ascending
+        self.key = np.zeros((0, self.capacity), np.int64)
+        self.delta0 = np.zeros((0, self.capacity))
+        self.spring = np.zeros((0, self.capacity, 3))
+        self.count = np.zeros(0, np.int64)
+
     def resize(self, n: int) -> None:
-        """Empty history for *n* particles."""
-        self.key = np.zeros((n, self.capacity), np.int64)
-        self.delta0 = np.zeros((n, self.capacity))
-        self.spring = np.zeros((n, self.capacity, 3))
-        self.count = np.zeros(n, np.int64)
-        self._current = (self.key, self.delta0, self.spring, self.count)
-        self._spare = self._current
+        """Empty history (for a new set of *n* particles)."""
+        self._empty_history()
         self.invalidate()
 
     def reorder(self, order: np.ndarray) -> None:
         """Apply the particles' new-to-old permutation (or selection) to the history."""
-        order = np.ascontiguousarray(order, np.int64)
-        n = len(order)
-        # two sets of history buffers, reused reorder after reorder like the neighbour list's
-        # (at 1 M particles fresh pages for 250 MB cost more than the reorder itself)
-        spare = self._spare
-        if len(spare[3]) < n or spare is self._current:
-            spare = (np.empty((n, self.capacity), np.int64), np.empty((n, self.capacity)),
-                     np.empty((n, self.capacity, 3)), np.empty(n, np.int64))  # fmt: skip
-        new = tuple(a[:n] for a in spare)
-        take_history(order, self.count, self.key, self.delta0, self.spring, *new)
-        self._spare = self._current
-        self._current = spare
-        self.key, self.delta0, self.spring, self.count = new
+        order = np.asarray(order, np.int64)
+        size = max(int(order.max()) + 1 if len(order) else 0,
+                   int(self.rows.max()) + 1 if len(self.rows) else 0)  # fmt: skip
+        new_index = np.full(size, -1, np.int64)
+        new_index[order] = np.arange(len(order))
+        moved = new_index[self.rows]
+        keep = np.flatnonzero(moved >= 0)  # rows of deleted particles go
+        keep = keep[np.argsort(moved[keep], kind="stable")]
+        self.rows = moved[keep]
+        self.key, self.delta0 = self.key[keep], self.delta0[keep]
+        self.spring, self.count = self.spring[keep], self.count[keep]
         self.invalidate()
 
     def invalidate(self) -> None:
@@ -141,11 +141,28 @@ class GeometryContacts:
         length = np.array([c.length for c in self.cylinders], float)
         mask = near_geometry(p["position"], p["radius"], margin, pp, pn, cb, ca, radius, length,
                              lo, cell, dims, start)  # fmt: skip
-        self.count[~mask] = 0  # farther than R from every geometry: no contact to remember
         self.near = np.flatnonzero(mask)
+        self._move_rows(self.near)
         self._triangles = near_triangles(p["position"], p["radius"], margin, self.near, tri,
                                          lo, cell, dims, start, items)  # fmt: skip
         self._found_at = placement
+
+    def _move_rows(self, near: np.ndarray) -> None:
+        """Give every particle of *near* a history row: its old one if it had one, else an
+        empty one (an old row left out held no contact: its particle is not near)."""
+        m = len(near)
+        key = np.zeros((m, self.capacity), np.int64)
+        delta0 = np.zeros((m, self.capacity))
+        spring = np.zeros((m, self.capacity, 3))
+        count = np.zeros(m, np.int64)
+        if len(self.rows):
+            at = np.minimum(np.searchsorted(self.rows, near), len(self.rows) - 1)
+            had = np.flatnonzero(self.rows[at] == near)
+            old = at[had]
+            key[had], delta0[had], spring[had] = self.key[old], self.delta0[old], self.spring[old]
+            count[had] = self.count[old]
+        self.rows = near
+        self.key, self.delta0, self.spring, self.count = key, delta0, spring, count
 
     def _arrays(self, t: float, placement):
         g = len(self.geometries)
@@ -221,6 +238,7 @@ class GeometryContacts:
         """History arrays by name (for checkpoints), unused slots zeroed."""
         unused = np.arange(self.capacity)[None, :] >= self.count[:, None]
         return {
+            "geo_rows": self.rows,
             "geo_key": np.where(unused, 0, self.key),
             "geo_delta0": np.where(unused, 0.0, self.delta0),
             "geo_spring": np.where(unused[:, :, None], 0.0, self.spring),
@@ -229,14 +247,16 @@ class GeometryContacts:
         }
 
     def load_arrays(self, arrays) -> None:
-        """Restore what :meth:`arrays` returned."""
-        self.key = np.ascontiguousarray(arrays["geo_key"])
-        self.delta0 = np.ascontiguousarray(arrays["geo_delta0"])
-        self.spring = np.ascontiguousarray(arrays["geo_spring"])
-        self.count = np.ascontiguousarray(arrays["geo_count"])
+        """Restore what :meth:`arrays` returned (or the first format's one row per particle)."""
+        count = np.ascontiguousarray(arrays["geo_count"])
+        rows = arrays.get("geo_rows")
+        keep = np.arange(len(count)) if rows is not None else np.flatnonzero(count > 0)
+        self.rows = np.ascontiguousarray(rows if rows is not None else keep, np.int64)
+        self.key = np.ascontiguousarray(arrays["geo_key"][keep])
+        self.delta0 = np.ascontiguousarray(arrays["geo_delta0"][keep])
+        self.spring = np.ascontiguousarray(arrays["geo_spring"][keep])
+        self.count = count[keep]
         self.last = np.ascontiguousarray(arrays["geo_last"])
-        self._current = (self.key, self.delta0, self.spring, self.count)
-        self._spare = self._current
         self.invalidate()
 
 

@@ -180,10 +180,11 @@ def geometry_forces(
     """Add particle–geometry forces; per-chunk geometry sums (F, τ about centre, count) to out.
 
     Only the particles listed in ``near`` (those that may touch some geometry, see
-    :func:`near_geometry`) are visited, each against its own candidate triangles
-    ``tri_items[tri_start[k]:tri_start[k + 1]]`` (see :func:`near_triangles`). ``out`` has
-    shape (nchunks, G, 7); returns the largest number of contacts one particle had (the
-    caller raises if it exceeds the slot capacity).
+    :func:`near_geometry`) are visited; row k of the history arrays (``wkey``, ``wd0``,
+    ``wxi``, ``wcount``) holds the contacts of particle ``near[k]``, and its candidate
+    triangles are ``tri_items[tri_start[k]:tri_start[k + 1]]`` (see :func:`near_triangles`).
+    ``out`` has shape (nchunks, G, 7); returns the largest number of contacts one particle had
+    (the caller raises if it exceeds the slot capacity).
     """
     n = near.shape[0]
     cap = wkey.shape[1]
@@ -287,12 +288,12 @@ def geometry_forces(
                 sx = 0.0
                 sy = 0.0
                 sz = 0.0
-                for u in range(wcount[i]):
-                    if wkey[i, u] == bkey[s]:
-                        d0 = wd0[i, u]
-                        sx = wxi[i, u, 0]
-                        sy = wxi[i, u, 1]
-                        sz = wxi[i, u, 2]
+                for u in range(wcount[idx]):
+                    if wkey[idx, u] == bkey[s]:
+                        d0 = wd0[idx, u]
+                        sx = wxi[idx, u, 0]
+                        sy = wxi[idx, u, 1]
+                        sz = wxi[idx, u, 2]
                         break
                 nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
                 delta = bd[s]
@@ -340,12 +341,12 @@ def geometry_forces(
                 worst[c] = max(worst[c], kept)
                 kept = cap
             for u in range(kept):
-                wkey[i, u] = nkey[u]
-                wd0[i, u] = nd0[u]
-                wxi[i, u, 0] = nxi[u, 0]
-                wxi[i, u, 1] = nxi[u, 1]
-                wxi[i, u, 2] = nxi[u, 2]
-            wcount[i] = kept
+                wkey[idx, u] = nkey[u]
+                wd0[idx, u] = nd0[u]
+                wxi[idx, u, 0] = nxi[u, 0]
+                wxi[idx, u, 1] = nxi[u, 1]
+                wxi[idx, u, 2] = nxi[u, 2]
+            wcount[idx] = kept
     return worst.max()
 
 
@@ -405,33 +406,6 @@ def near_geometry(
                 hit = True
         out[i] = hit
     return out
-
-
-@njit(parallel=True, cache=True)
-def take_history(order, count, key, delta0, spring, new_key, new_d0, new_spring, new_count):
-    """Copy the geometry history rows *order* (new-to-old) into the ``new_`` arrays: the
-    ``count`` used slots of each row; the others are left as they were (the kernel reads only
-    used slots).
-
-    Examples
-    --------
-    >>> key = np.array([[7, 0], [0, 0]]); d0 = np.array([[1e-5, 0], [0, 0]])
-    >>> out = (np.zeros((2, 2), np.int64), np.zeros((2, 2)), np.zeros((2, 2, 3)),
-    ...        np.zeros(2, np.int64))
-    >>> take_history(np.array([1, 0]), np.array([1, 0]), key, d0, np.zeros((2, 2, 3)), *out)
-    >>> int(out[0][1, 0]), float(out[1][1, 0]), out[3].tolist()
-    (7, 1e-05, [0, 1])
-    """
-    for i in prange(order.shape[0]):
-        o = order[i]
-        c = count[o]
-        new_count[i] = c
-        for u in range(c):
-            new_key[i, u] = key[o, u]
-            new_d0[i, u] = delta0[o, u]
-            new_spring[i, u, 0] = spring[o, u, 0]
-            new_spring[i, u, 1] = spring[o, u, 1]
-            new_spring[i, u, 2] = spring[o, u, 2]
 
 
 @njit(parallel=True, cache=True)
