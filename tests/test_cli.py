@@ -9,3 +9,11 @@ def test_version_command_prints_package_version():
     result = CliRunner().invoke(app, ["version"])
     assert result.exit_code == 0
     assert result.stdout.strip() == __version__
+
+
+def test_engine_benchmark_refuses_a_repeat_below_one():
+    from soilbin.errors import InputError
+
+    result = CliRunner().invoke(app, ["bench", "engine", "--repeat", "0"])
+    assert isinstance(result.exception, InputError)  # main() prints it as one line, status 2
+    assert "repeat" in str(result.exception) and ">= 1" in str(result.exception)

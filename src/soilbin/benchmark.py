@@ -31,7 +31,8 @@ TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, pro
 
 @dataclass
 class BenchmarkResult:
-    """One benchmark run (rates in particle-steps per second, memory in bytes)."""
+    """One benchmark (rates in particle-steps per second, memory in bytes): with several
+    repeats, the figures of the median run, and every run's rate in ``runs``."""
 
     particles: int
     steps: int
@@ -44,6 +45,7 @@ class BenchmarkResult:
     neighbor_rebuilds: int
     stage_seconds: dict
     wall_time_s: float
+    runs: list
 
     def as_dict(self) -> dict:
         """Plain values (for ``--json``)."""
@@ -94,16 +96,41 @@ def tiled_bed(n_particles: int, tile: Particles) -> tuple[Particles, tuple[float
 
 
 def run_engine_benchmark(
-    n_particles: int, steps: int = 400, threads: int | None = None, progress: bool | None = None
+    n_particles: int,
+    steps: int = 400,
+    threads: int | None = None,
+    progress: bool | None = None,
+    repeat: int = 1,
 ) -> BenchmarkResult:
-    """Time *steps* steps of a tool entering a settled bed of about *n_particles* particles."""
+    """Time *steps* steps of a tool entering a settled bed of about *n_particles* particles,
+    *repeat* times from the same start (the median run is reported: two-thread timings on a
+    shared machine vary by ±20 %).
+
+    Examples
+    --------
+    From the shell (the first call prepares and caches the settled tile, a few minutes)::
+
+        soilbin bench engine --particles 200000 --steps 300 --repeat 3 --json
+    """
     if n_particles < 1000:
         raise InputError("particles", n_particles, ">= 1000")
     if steps < 1:
         raise InputError("steps", steps, ">= 1")
+    if repeat < 1:
+        raise InputError("repeat", repeat, ">= 1")
     baseline = _peak_rss()
     tile = settled_tile(progress)
     bed, (length, width) = tiled_bed(n_particles, tile)
+    results = [_timed_run(bed, length, width, steps, threads, progress) for _ in range(repeat)]
+    peak = _peak_rss()
+    rates = [r["particle_steps_per_second"] for r in results]
+    median = results[int(np.argsort(rates)[(len(rates) - 1) // 2])]
+    per_particle = (peak - baseline) / median["particles"]
+    return BenchmarkResult(**median, peak_memory_bytes=peak, memory_per_particle_bytes=per_particle,
+                           backend="numba-cpu", runs=rates)  # fmt: skip
+
+
+def _timed_run(bed, length, width, steps, threads, progress) -> dict:
     from soilbin.geometry import build_bioinspired_shank
 
     mesh = build_bioinspired_shank(rake_angle_deg=35.0)
@@ -111,8 +138,8 @@ def run_engine_benchmark(
     tool = TriangleMesh.from_trimesh("tool", STEEL, mesh, Motion(velocity=(1.34, 0, 0),
                                      start_time=0.0, center=(-0.005, 0, -0.2)))  # fmt: skip
     walls = box_walls((0.0, -0.5 * width, -TILE.depth), (length, 0.5 * width, 1.0), STEEL)
-    sim = Simulation(bed, TILE.soil.material_table(), [*walls, tool], threads=threads,
-                     options=ContactOptions())  # fmt: skip
+    sim = Simulation(bed.take(np.arange(len(bed))), TILE.soil.material_table(), [*walls, tool],
+                     threads=threads, options=ContactOptions())  # fmt: skip
     sim.run(20 * sim.dt, progress=False)  # the seams heal; the tool moves 1.3 mm meanwhile
     for key in sim.timings:
         sim.timings[key] = 0.0
@@ -120,12 +147,9 @@ def run_engine_benchmark(
     start = time.perf_counter()
     sim.run(steps * sim.dt, progress=progress, label="benchmark")
     wall = time.perf_counter() - start
-    peak = _peak_rss()
-    return BenchmarkResult(
+    return dict(
         particles=sim.n, steps=steps, particle_steps_per_second=sim.n * steps / wall,
-        peak_memory_bytes=peak, memory_per_particle_bytes=(peak - baseline) / sim.n,
-        backend="numba-cpu", threads=sim.threads,
-        contacts_per_particle=2.0 * sim.contact_count / sim.n,
+        threads=sim.threads, contacts_per_particle=2.0 * sim.contact_count / sim.n,
         neighbor_rebuilds=sim.neighbors.builds - builds,
         stage_seconds={k: round(v, 4) for k, v in sim.timings.items()}, wall_time_s=wall,
     )  # fmt: skip

@@ -17,13 +17,18 @@ def register(app: typer.Typer) -> None:
         particles: int = typer.Option(200_000, "--particles", help="particles in the bed"),
         steps: int = typer.Option(400, "--steps", help="timed steps"),
         threads: int | None = typer.Option(None, "--threads", help="default: all cores"),
+        repeat: int = typer.Option(
+            1,
+            "--repeat",
+            help="runs from the same start; the median is reported, every rate listed",
+        ),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """A shank entering a settled cohesive bed (Table 3 soil, 8 mm), full contact law."""
         from soilbin.benchmark import run_engine_benchmark
 
         result = run_engine_benchmark(
-            particles, steps, threads, progress=False if as_json else None
+            particles, steps, threads, progress=False if as_json else None, repeat=repeat
         )
         if as_json:
             typer.echo(json.dumps(result.as_dict()))
@@ -35,4 +40,5 @@ def register(app: typer.Typer) -> None:
             f"({result.memory_per_particle_bytes:.0f} B/particle above start-up); "
             f"{result.contacts_per_particle:.2f} contacts/particle, "
             f"{result.neighbor_rebuilds} list rebuilds; stages {result.stage_seconds}"
+            + (f"; runs {[round(r / 1e6, 2) for r in result.runs]} M" if repeat > 1 else "")
         )
