@@ -42,6 +42,16 @@ class SoilConfig(_Model):
     damping_factor: float = Field(0.05, ge=0)
     stiffness_factor: float = Field(0.95, gt=0)
     cohesion_version: Literal["V1", "V2"] = "V2"
+    rolling_model: Literal["A", "C"] = Field(
+        "A", description="rolling friction: A (EDEM's constant torque) or C (elastic–plastic)"
+    )
+
+    def contact_options(self):
+        """The engine's :class:`~soilbin.engine.options.ContactOptions` for this soil."""
+        from soilbin.engine.options import ContactOptions
+
+        return ContactOptions(cohesion_version=self.cohesion_version,
+                              rolling_model=self.rolling_model)  # fmt: skip
 
     def material_table(self) -> MaterialTable:
         """Materials ``soil`` (0) and ``steel`` (1) with both interactions."""

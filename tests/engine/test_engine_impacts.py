@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from soilbin.engine import ContactOptions, Particles
+from soilbin.engine.neighbors import NeighborList
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import Plane
+from soilbin.materials import paper_loam
 
 R = 0.004
 
@@ -121,6 +123,48 @@ def test_rolling_friction_decelerates_at_the_rate_the_torque_sets(table_factory)
     sim.run(0.2, progress=False)
     decel = (v0 - sim.particles.velocity[0, 0]) / (sim.time - t0)
     assert decel == pytest.approx(5 / 7 * mu_r * 9.81, rel=0.02)
+
+
+def _rolling_sphere(table, model, speed=0.5):
+    p = Particles.from_spheres([[0.0, 0, R]], R, 2000.0, velocity=[[speed, 0, 0]])
+    p.angular_velocity[0] = [0.0, speed / R, 0.0]
+    floor = Plane("floor", 1, point=(0, 0, 0), normal=(0, 0, 1))
+    return Simulation(p, table, [floor], threads=1, options=ContactOptions(rolling_model=model))
+
+
+def test_type_c_rolling_spring_decelerates_at_its_cap_and_holds_the_sphere(table_factory):
+    """Type C while rolling: the spring sits at its cap μ_r R N, the same deceleration
+    (5/7) μ_r g as type A; once stopped, the sphere rocks within M_max / k_r of rest."""
+    mu_r = 0.1
+    table = table_factory(e_wall=0.5, mu_wall=0.9, mu_r_wall=mu_r, k_wall=0.0)
+    sim = _rolling_sphere(table, "C")
+    sim.run(0.05, progress=False)
+    v0, t0 = sim.particles.velocity[0, 0], sim.time
+    sim.run(0.1, progress=False)
+    decel = (v0 - sim.particles.velocity[0, 0]) / (sim.time - t0)
+    assert decel == pytest.approx(5 / 7 * mu_r * 9.81, rel=0.02)
+    torque = np.linalg.norm(sim.geometry.spring[0, 0, 3:])
+    normal = -sim.geometry.last[0, 2]  # the floor's normal force this step
+    weight = sim.particles.mass[0] * 9.81
+    assert 0.5 * mu_r * R * weight < torque <= mu_r * R * normal * (1 + 1e-12)  # never past cap
+    sim.run(0.8, progress=False)  # stopped (v0 / a ≈ 0.71 s), then only elastic rocking
+    k_r = 2.25 * table.pair_arrays()["k1_per_radius"][0, 1] * R * mu_r**2 * R**2
+    swing = mu_r * R * weight / k_r  # largest rolling angle the spring can hold, rad
+    assert abs(sim.particles.angular_velocity[0, 1]) * sim.dt < swing
+    assert abs(sim.particles.velocity[0, 0]) < 0.01 * v0
+
+
+def test_type_c_rolling_torque_is_history_that_flips_with_its_pair():
+    sim = Simulation(Particles.from_spheres([[0.0, 0, 0]], R, 2000.0), paper_loam(),
+                     options=ContactOptions(rolling_model="C"), threads=1)  # fmt: skip
+    assert sim.neighbors.spring.shape[1] == 6 and sim.geometry.spring.shape[2] == 6
+    far = [-0.005, 0.2, 0.0]  # sets the grid origin so the pair sits in two cells
+    nl = NeighborList(capacity=4, skin=0.001, history_width=6)
+    nl.rebuild(np.array([[0.0, 0, 0], [0.0079, 0, 0], far]), np.full(3, R), np.full(3, -1))
+    nl.spring[0] = [1e-6, 2e-6, 3e-6, 4e-9, 5e-9, 6e-9]
+    order = nl.rebuild(np.array([[0.0079, 0, 0], [0.0, 0, 0], far]), np.full(3, R), np.arange(3))
+    assert order.tolist() == [1, 0, 2]
+    np.testing.assert_array_equal(nl.spring[0], [-1e-6, -2e-6, -3e-6, -4e-9, -5e-9, -6e-9])
 
 
 def test_adhesion_captures_a_slow_sphere_that_would_otherwise_rebound(table_factory):

@@ -5,6 +5,7 @@ import pytest
 
 from soilbin.engine.contacts import pair_forces
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.rolling import rolling_spring_torque
 from soilbin.engine.neighbors import NeighborList
 from soilbin.engine.options import ContactOptions
 from soilbin.materials import Interaction, Material, MaterialTable
@@ -45,27 +46,39 @@ def _scalar_forces(p, nl, tables, dt, options):
             vc = v[i] - v[j] + np.cross(ai * w[i] + aj * w[j], nrm)
             a, b = mat[i], mat[j]
             out = soil_contact(
-                delta, *nrm, *vc, nl.delta0[e], *nl.spring[e], r_star, m_star, 2 * r_star,
+                delta, *nrm, *vc, nl.delta0[e], *nl.spring[e, :3], r_star, m_star, 2 * r_star,
                 tables["k1_per_radius"][a, b], tables["inv_e2"][a, b],
                 tables["kt_factor"][a, b], tables["damping"][a, b], tables["mu_s"][a, b],
                 tables["cohesion"][a, b], dt, options.cohesion_code, options.normal_dashpot,
                 options.limits_use_net_force,
             )  # fmt: skip
             fnet, ft, flim = out[0], np.array(out[1:4]), out[8]
-            d0_new[e], xi_new[e] = out[4], out[5:8]
+            d0_new[e], xi_new[e, :3] = out[4], out[5:8]
             f = -fnet * nrm + ft
             force[i] += f
             force[j] -= f
             t = np.cross(nrm, ft)
             torque[i] += ai * t
             torque[j] += aj * t
-            rolling[i] += tables["mu_r"][a, b] * flim * ai
-            rolling[j] += tables["mu_r"][a, b] * flim * aj
+            mu_r = tables["mu_r"][a, b]
+            if options.rolling_spring:
+                kr = 2.25 * tables["k1_per_radius"][a, b] * r_star * mu_r**2 * r_star**2
+                moment = np.array(rolling_spring_torque(*nl.spring[e, 3:], *nrm, *(w[i] - w[j]),
+                                                        dt, kr, mu_r * r_star * flim))  # fmt: skip
+                xi_new[e, 3:] = moment
+                torque[i] += moment
+                torque[j] -= moment
+            else:
+                rolling[i] += mu_r * flim * ai
+                rolling[j] += mu_r * flim * aj
     return force, torque, rolling, d0_new, xi_new
 
 
 @pytest.mark.parametrize("materials", ["one", "two"])
-@pytest.mark.parametrize("options", [ContactOptions(), ContactOptions("V1", True, True)])
+@pytest.mark.parametrize(
+    "options",
+    [ContactOptions(), ContactOptions("V1", True, True), ContactOptions(rolling_model="C")],
+)
 def test_vectorised_pair_kernel_equals_the_scalar_law(materials, options, rng):
     n = 900
     x = rng.uniform(0.0, [0.09, 0.06, 0.06], (n, 3))  # dense enough for many overlaps
@@ -77,12 +90,13 @@ def test_vectorised_pair_kernel_equals_the_scalar_law(materials, options, rng):
             np.int32),
         "force": np.zeros((n, 3)), "torque": np.zeros((n, 3)), "rolling": np.zeros(n),
     }  # fmt: skip
-    nl = NeighborList(capacity=40, skin=0.0006)
+    nl = NeighborList(capacity=40, skin=0.0006, history_width=options.history_width)
     order = nl.rebuild(x, radius, np.full(n, -1))
     for k in ("position", "radius", "mass", "velocity", "angular_velocity", "material"):
         p[k] = np.ascontiguousarray(p[k][order])
     nl.delta0[:] = rng.uniform(0.0, 2e-5, len(nl.delta0))  # some plastic history
-    nl.spring[:] = rng.normal(0.0, 1e-6, nl.spring.shape)  # and some tangential springs
+    nl.spring[:, :3] = rng.normal(0.0, 1e-6, (len(nl.spring), 3))  # some tangential springs
+    nl.spring[:, 3:] = rng.normal(0.0, 1e-9, (len(nl.spring), nl.spring.shape[1] - 3))
     tables = _table().pair_arrays()
     dt = 4.7e-5
     expected = _scalar_forces(p, nl, tables, dt, options)

@@ -90,3 +90,12 @@ def test_benchmark_bed_is_tiled_to_the_requested_count():
     assert len(bed) == 1000
     assert len(np.unique(bed.ids)) == 1000
     assert width == pytest.approx(0.2) and 0.3 < length <= 0.4
+
+
+def test_scenario_chooses_the_rolling_model_and_refuses_an_unknown_one():
+    from soilbin.errors import InputError
+
+    soil = parse_scenario({"bed": {"soil": {"rolling_model": "C"}}}).bed.soil
+    assert soil.contact_options().rolling_spring
+    with pytest.raises(InputError, match=r"bed\.soil\.rolling_model"):
+        parse_scenario({"bed": {"soil": {"rolling_model": "B"}}})

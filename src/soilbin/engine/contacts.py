@@ -23,13 +23,15 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.rolling import rolling_spring_torque
 from soilbin.engine.options import FASTMATH
 
 BLOCK = 256  # contacts staged per law evaluation
 ROW = BLOCK + 8  # row stride of the staging buffer, padded so rows do not share cache sets
-N_IN = 27  # staged rows: 0–2 x_j − x_i, 3–6 R_i R_j m_i m_j, 7–9 v_i − v_j, 10–15 ω_i ω_j,
-# 16–19 δ0 ξ, 20–26 k1/R, 1/e², k_t factor, damping, μ_s, μ_r, cohesion
-OUT = N_IN * ROW  # first of the 13 result rows: F on i, n × F_t, a_i, a_j, μ_r F, δ0, ξ
+N_IN = 30  # staged rows: 0–2 x_j − x_i, 3–6 R_i R_j m_i m_j, 7–9 v_i − v_j, 10–15 ω_i ω_j,
+# 16–19 δ0 ξ, 20–26 k1/R, 1/e², k_t factor, damping, μ_s, μ_r, cohesion, 27–29 type C M
+N_OUT = 16  # result rows: F on i, n × F_t, a_i, a_j, μ_r F (type A), δ0, ξ, M (type C)
+OUT = N_IN * ROW
 LANES = 32  # partial blocks are padded to a multiple of this many contacts
 PAIR_PARAMETERS = ("k1_per_radius", "inv_e2", "kt_factor", "damping", "mu_s", "mu_r", "cohesion")
 N_PARAMETERS = len(PAIR_PARAMETERS)
@@ -86,8 +88,34 @@ def _law_block(nb, S, dt, coh_version, dashpot, use_net):
         S[OUT + 12 * ROW + b] = xz
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _rolling_block(nb, S, dt):
+    # type C: the rolling spring of each staged contact, from the law's μ_r F (then zeroed,
+    # as no type A torque is left); a loop of its own, so that both loops vectorise
+    for b in range(nb):
+        dx = S[0 * ROW + b]
+        dy = S[1 * ROW + b]
+        dz = S[2 * ROW + b]
+        ri = S[3 * ROW + b]
+        rj = S[4 * ROW + b]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        r_star = ri * rj / (ri + rj)
+        mu_r = S[25 * ROW + b]
+        kr = 2.25 * S[20 * ROW + b] * r_star * mu_r * mu_r * r_star * r_star
+        mx, my, mz = rolling_spring_torque(
+            S[27 * ROW + b], S[28 * ROW + b], S[29 * ROW + b], dx / d, dy / d, dz / d,
+            S[10 * ROW + b] - S[13 * ROW + b], S[11 * ROW + b] - S[14 * ROW + b],
+            S[12 * ROW + b] - S[15 * ROW + b], dt, kr, S[OUT + 8 * ROW + b] * r_star,
+        )  # fmt: skip
+        S[OUT + 8 * ROW + b] = 0.0
+        S[OUT + 13 * ROW + b] = mx
+        S[OUT + 14 * ROW + b] = my
+        S[OUT + 15 * ROW + b] = mz
+
+
 @njit(cache=True)
-def _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi, S, at):
+def _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi, S, at,
+           rolling_spring):  # fmt: skip
     """Stage the list entries e.. that are in contact until the block is full or entry *end*
     is reached; returns (e, nb). Branch-free: every entry is written to the next lane, which
     only a contact keeps, and every entry's history is zeroed after it is read (contacts get
@@ -125,6 +153,13 @@ def _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi,
         hxi[e, 0] = 0.0
         hxi[e, 1] = 0.0
         hxi[e, 2] = 0.0
+        if rolling_spring:
+            S[27 * ROW + nb] = hxi[e, 3]
+            S[28 * ROW + nb] = hxi[e, 4]
+            S[29 * ROW + nb] = hxi[e, 5]
+            hxi[e, 3] = 0.0
+            hxi[e, 4] = 0.0
+            hxi[e, 5] = 0.0
         at[0, nb] = i
         at[1, nb] = j
         at[2, nb] = e
@@ -156,7 +191,7 @@ def _pad(nb, S):
 
 
 @njit(cache=True)
-def _scatter(nb, S, at, hd0, hxi, force, torque, mroll):
+def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
     for b in range(nb):
         i = at[0, b]
         j = at[1, b]
@@ -188,12 +223,25 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll):
         mr = S[OUT + 8 * ROW + b]
         mroll[i] += mr * ai
         mroll[j] += mr * aj
+        if rolling_spring:  # the rolling torque M on i, −M on j, and M is history
+            mx = S[OUT + 13 * ROW + b]
+            my = S[OUT + 14 * ROW + b]
+            mz = S[OUT + 15 * ROW + b]
+            hxi[k, 3] = mx
+            hxi[k, 4] = my
+            hxi[k, 5] = mz
+            torque[i, 0] += mx
+            torque[i, 1] += my
+            torque[i, 2] += mz
+            torque[j, 0] -= mx
+            torque[j, 1] -= my
+            torque[j, 2] -= mz
 
 
 @njit(parallel=True, cache=True)
 def _pair_phase(
     phase, chunk, x, v, w, radius, mass, material, start, owner, nbr, hd0, hxi, force, torque,
-    mroll, parameters, n_mat, uniform, dt, coh_version, dashpot, use_net,
+    mroll, parameters, n_mat, uniform, dt, coh_version, dashpot, use_net, rolling_spring,
 ):  # fmt: skip
     n = x.shape[0]
     nchunks = (n + chunk - 1) // chunk
@@ -201,7 +249,7 @@ def _pair_phase(
     found = np.zeros(max(ntasks, 1), np.int64)
     for t in prange(ntasks):
         c = 2 * t + phase
-        S = np.empty((N_IN + 13) * ROW)
+        S = np.empty((N_IN + N_OUT) * ROW)
         at = np.empty((4, BLOCK), np.int64)
         if uniform >= 0:
             for q in range(N_PARAMETERS):
@@ -211,12 +259,15 @@ def _pair_phase(
         total = 0
         while e < end:
             e, nb = _stage(e, end, owner, x, v, w, radius, mass, material, n_mat, nbr, hd0, hxi,
-                           S, at)  # fmt: skip
+                           S, at, rolling_spring)  # fmt: skip
             if nb == 0:
                 continue
             _stage_parameters(nb, S, parameters, at, uniform >= 0)
-            _law_block(_pad(nb, S), S, dt, coh_version, dashpot, use_net)
-            _scatter(nb, S, at, hd0, hxi, force, torque, mroll)
+            lanes = _pad(nb, S)
+            _law_block(lanes, S, dt, coh_version, dashpot, use_net)
+            if rolling_spring:
+                _rolling_block(lanes, S, dt)
+            _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring)
             total += nb
         found[t] = total
     return found.sum()
@@ -259,7 +310,7 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads) -> int:
         p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"], material,
         nl.start, nl.owner, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"], p["rolling"],
         parameters, n_mat, uniform, dt, options.cohesion_code, options.normal_dashpot,
-        options.limits_use_net_force,
+        options.limits_use_net_force, options.rolling_spring,
     )  # fmt: skip
     contacts = _pair_phase(0, chunk, *args)
     if chunk < n:

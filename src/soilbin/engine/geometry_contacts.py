@@ -26,6 +26,7 @@ from soilbin.engine.geometry_kernels import (
     near_geometry,
     near_triangles,
 )
+from soilbin.engine.neighbors import widen_springs
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
 
@@ -41,14 +42,18 @@ class GeometryContacts:
     skin : float
         The neighbour list's skin, m (see the module note); 0 finds the near particles anew
         every step any geometry moves.
+    history_width : int
+        Spring history per contact slot: 3 (tangential spring) or 6 (and the type C rolling
+        torque).
     """
 
-    def __init__(self, geometries, capacity: int = 6, skin: float = 0.0):
+    def __init__(self, geometries, capacity: int = 6, skin: float = 0.0, history_width: int = 3):
         names = [g.name for g in geometries]
         if len(set(names)) != len(names):
             raise InputError("geometries", names, "unique names")
         self.geometries = list(geometries)
         self.capacity = int(capacity)
+        self.history_width = int(history_width)
         self._empty_history()
         self.planes = [g for g in self.geometries if isinstance(g, Plane)]
         self.cylinders = [g for g in self.geometries if isinstance(g, Cylinder)]
@@ -70,7 +75,7 @@ class GeometryContacts:
         self.rows = np.zeros(0, np.int64)  # particle of each history row, ascending
         self.key = np.zeros((0, self.capacity), np.int64)
         self.delta0 = np.zeros((0, self.capacity))
-        self.spring = np.zeros((0, self.capacity, 3))
+        self.spring = np.zeros((0, self.capacity, self.history_width))
         self.count = np.zeros(0, np.int64)
 
     def resize(self, n: int) -> None:
@@ -153,7 +158,7 @@ class GeometryContacts:
         m = len(near)
         key = np.zeros((m, self.capacity), np.int64)
         delta0 = np.zeros((m, self.capacity))
-        spring = np.zeros((m, self.capacity, 3))
+        spring = np.zeros((m, self.capacity, self.history_width))
         count = np.zeros(m, np.int64)
         if len(self.rows):
             at = np.minimum(np.searchsorted(self.rows, near), len(self.rows) - 1)
@@ -224,7 +229,7 @@ class GeometryContacts:
             self.spring, self.count, *planes, *cylinders, *meshes, mat, vel, omega, center,
             tables["k1_per_radius"], tables["inv_e2"], tables["kt_factor"], tables["damping"],
             tables["mu_s"], tables["mu_r"], tables["cohesion"], dt, options.cohesion_code,
-            options.normal_dashpot, options.limits_use_net_force, out,
+            options.normal_dashpot, options.limits_use_net_force, options.rolling_spring, out,
         )  # fmt: skip
         if worst > self.capacity:
             raise CapacityError(
@@ -254,7 +259,7 @@ class GeometryContacts:
         self.rows = np.ascontiguousarray(rows if rows is not None else keep, np.int64)
         self.key = np.ascontiguousarray(arrays["geo_key"][keep])
         self.delta0 = np.ascontiguousarray(arrays["geo_delta0"][keep])
-        self.spring = np.ascontiguousarray(arrays["geo_spring"][keep])
+        self.spring = widen_springs(arrays["geo_spring"][keep], self.history_width)
         self.count = count[keep]
         self.last = np.ascontiguousarray(arrays["geo_last"])
         self.invalidate()

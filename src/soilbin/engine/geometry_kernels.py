@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.rolling import rolling_spring_torque
 from soilbin.engine.options import FASTMATH
 
 KEY_PLANE = 0
@@ -175,7 +176,8 @@ def geometry_forces(
     plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
     tri, tri_normal, tri_geom, tri_start, tri_items,
     geom_mat, geom_vel, geom_omega, geom_center,
-    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net, out,
+    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, dt, coh_version, dashpot, use_net, rolling_spring,
+    out,
 ):  # fmt: skip
     """Add particle–geometry forces; per-chunk geometry sums (F, τ about centre, count) to out.
 
@@ -200,7 +202,7 @@ def geometry_forces(
         bd = np.empty(bcap)
         nkey = np.empty(cap, np.int64)
         nd0 = np.empty(cap)
-        nxi = np.empty((cap, 3))
+        nxi = np.zeros((cap, wxi.shape[2]))
         for k in range(out.shape[1]):
             for q in range(7):
                 out[c, k, q] = 0.0
@@ -288,12 +290,19 @@ def geometry_forces(
                 sx = 0.0
                 sy = 0.0
                 sz = 0.0
+                rmx = 0.0
+                rmy = 0.0
+                rmz = 0.0
                 for u in range(wcount[idx]):
                     if wkey[idx, u] == bkey[s]:
                         d0 = wd0[idx, u]
                         sx = wxi[idx, u, 0]
                         sy = wxi[idx, u, 1]
                         sz = wxi[idx, u, 2]
+                        if rolling_spring:
+                            rmx = wxi[idx, u, 3]
+                            rmy = wxi[idx, u, 4]
+                            rmz = wxi[idx, u, 5]
                         break
                 nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
                 delta = bd[s]
@@ -329,7 +338,24 @@ def geometry_forces(
                 torque[i, 0] += arm * (ny * ftz - nz * fty)
                 torque[i, 1] += arm * (nz * ftx - nx * ftz)
                 torque[i, 2] += arm * (nx * fty - ny * ftx)
-                mroll[i] += mu_r[a_, b_] * flim * arm
+                if rolling_spring:  # type C: R_r = R_i against geometry
+                    kr = 2.25 * k1r[a_, b_] * ri * mu_r[a_, b_] ** 2 * ri * ri
+                    rmx, rmy, rmz = rolling_spring_torque(
+                        rmx, rmy, rmz, nx, ny, nz, w[i, 0] - geom_omega[g, 0],
+                        w[i, 1] - geom_omega[g, 1], w[i, 2] - geom_omega[g, 2], dt, kr,
+                        mu_r[a_, b_] * ri * flim,
+                    )  # fmt: skip
+                    nxi[kept - 1, 3] = rmx
+                    nxi[kept - 1, 4] = rmy
+                    nxi[kept - 1, 5] = rmz
+                    torque[i, 0] += rmx
+                    torque[i, 1] += rmy
+                    torque[i, 2] += rmz
+                    out[c, g, 3] -= rmx
+                    out[c, g, 4] -= rmy
+                    out[c, g, 5] -= rmz
+                else:
+                    mroll[i] += mu_r[a_, b_] * flim * arm
                 out[c, g, 0] -= fx
                 out[c, g, 1] -= fy
                 out[c, g, 2] -= fz
@@ -343,9 +369,8 @@ def geometry_forces(
             for u in range(kept):
                 wkey[idx, u] = nkey[u]
                 wd0[idx, u] = nd0[u]
-                wxi[idx, u, 0] = nxi[u, 0]
-                wxi[idx, u, 1] = nxi[u, 1]
-                wxi[idx, u, 2] = nxi[u, 2]
+                for q in range(wxi.shape[2]):
+                    wxi[idx, u, q] = nxi[u, q]
             wcount[idx] = kept
     return worst.max()
 

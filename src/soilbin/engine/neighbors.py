@@ -179,27 +179,24 @@ def _carry_history(start, nbr, source, old_start, old_nbr, old_d0, old_xi, d0, x
         for e in range(start[i], start[i + 1]):
             oj = source[nbr[e]]
             d0[e] = 0.0
-            xi[e, 0] = 0.0
-            xi[e, 1] = 0.0
-            xi[e, 2] = 0.0
+            for c in range(xi.shape[1]):
+                xi[e, c] = 0.0
             if oi < 0 or oj < 0:
                 continue
             found = False
             for m in range(old_start[oi], old_start[oi + 1]):
                 if old_nbr[m] == oj:
                     d0[e] = old_d0[m]
-                    xi[e, 0] = old_xi[m, 0]
-                    xi[e, 1] = old_xi[m, 1]
-                    xi[e, 2] = old_xi[m, 2]
+                    for c in range(xi.shape[1]):
+                        xi[e, c] = old_xi[m, c]
                     found = True
                     break
-            if not found:
+            if not found:  # the pair swapped rows: springs (ξ, and M for type C) flip sign
                 for m in range(old_start[oj], old_start[oj + 1]):
                     if old_nbr[m] == oi:
                         d0[e] = old_d0[m]
-                        xi[e, 0] = -old_xi[m, 0]
-                        xi[e, 1] = -old_xi[m, 1]
-                        xi[e, 2] = -old_xi[m, 2]
+                        for c in range(xi.shape[1]):
+                            xi[e, c] = -old_xi[m, c]
                         break
 
 
@@ -230,14 +227,17 @@ class NeighborList:
         :class:`~soilbin.errors.CapacityError` naming this capacity; history is never dropped.
     skin : float
         Verlet skin, m. The list is rebuilt once some particle has moved more than skin / 2.
+    history_width : int
+        Spring history per entry: 3 (tangential spring ξ) or 6 (ξ and the type C rolling
+        torque M).
 
     Attributes
     ----------
     start : ndarray of int64 (N + 1,)
         Row i is ``nbr[start[i]:start[i + 1]]``.
     nbr, delta0, spring : ndarray
-        Neighbour index (int32), plastic overlap (m) and tangential spring (m, (E, 3)) of
-        each entry.
+        Neighbour index (int32), plastic overlap (m) and springs ((E, history_width): ξ in m,
+        then M in N·m) of each entry.
     owner : ndarray of int32 (E,)
         Row of each entry (``i`` of the pair).
 
@@ -250,13 +250,14 @@ class NeighborList:
     [1, 0, 0]
     """
 
-    def __init__(self, capacity: int = 40, skin: float = 0.0008):
+    def __init__(self, capacity: int = 40, skin: float = 0.0008, history_width: int = 3):
         self.capacity = int(capacity)
         self.skin = float(skin)
+        self.history_width = int(history_width)
         self.start = np.zeros(1, np.int64)
         self.nbr = np.zeros(0, np.int32)
         self.delta0 = np.zeros(0)
-        self.spring = np.zeros((0, 3))
+        self.spring = np.zeros((0, self.history_width))
         self.max_index_distance = 0
         self.builds = 0
         self._slots = np.zeros((0, min(self.capacity, SEARCH_WIDTH)), np.int32)
@@ -328,7 +329,8 @@ class NeighborList:
         nbr, d0, xi = self._spare
         if len(nbr) < entries:
             size = int(entries * 1.1) + 64
-            nbr, d0, xi = np.empty(size, np.int32), np.empty(size), np.empty((size, 3))
+            nbr, d0, xi = (np.empty(size, np.int32), np.empty(size),
+                           np.empty((size, self.history_width)))  # fmt: skip
         self._spare = self._current
         self._current = (nbr, d0, xi)
         return nbr[:entries], d0[:entries], xi[:entries]
@@ -347,9 +349,25 @@ class NeighborList:
         self.start = np.ascontiguousarray(arrays["nbr_start"])
         self.nbr = np.ascontiguousarray(arrays["nbr"])
         self.delta0 = np.ascontiguousarray(arrays["nbr_delta0"])
-        self.spring = np.ascontiguousarray(arrays["nbr_spring"])
+        self.spring = widen_springs(arrays["nbr_spring"], self.history_width)
         self._current = (self.nbr, self.delta0, self.spring)
         self._owner = self.owner = np.repeat(
             np.arange(len(self.start) - 1, dtype=np.int32), np.diff(self.start)
         )
         self.max_index_distance = int(_max_index_distance(self.start, self.nbr))
+
+
+def widen_springs(spring, width: int) -> np.ndarray:
+    """*spring* history with *width* columns (a restart that adds type C rolling starts its
+    rolling torques at zero).
+
+    Examples
+    --------
+    >>> widen_springs(np.ones((1, 3)), 6).tolist()
+    [[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]
+    """
+    spring = np.asarray(spring, float)
+    out = np.zeros((*spring.shape[:-1], width))
+    keep = min(width, spring.shape[-1])
+    out[..., :keep] = spring[..., :keep]
+    return out

@@ -27,20 +27,40 @@ class ContactOptions:
     limits_use_net_force : bool
         Coulomb and rolling limits from the net normal force after cohesion (True) or from the
         repulsive part (False, default).
+    rolling_model : {"A", "C"}
+        Rolling friction: "A" (default; EDEM's constant directional torque, which the paper
+        used) or "C" (the elastic–plastic spring of Ai et al. 2011, k_r = 2.25 K1 μ_r² R_r²,
+        |M| ≤ μ_r R_r F_n, R_r = R*; its torque is contact history). CONTACT_MODELS.md §4.
 
     Examples
     --------
     >>> ContactOptions().cohesion_code
     2
+    >>> ContactOptions(rolling_model="C").history_width
+    6
     """
 
     cohesion_version: str = "V2"
     normal_dashpot: bool = False
     limits_use_net_force: bool = False
+    rolling_model: str = "A"
 
     def __post_init__(self):
         if self.cohesion_version not in ("V1", "V2"):
             raise InputError("cohesion_version", self.cohesion_version, "'V1' or 'V2'")
+        if self.rolling_model not in ("A", "C"):
+            raise InputError("rolling_model", self.rolling_model, "'A' or 'C'")
+
+    @property
+    def rolling_spring(self) -> bool:
+        """True for the type C rolling spring."""
+        return self.rolling_model == "C"
+
+    @property
+    def history_width(self) -> int:
+        """Spring history per contact: the tangential spring ξ (3), and with type C rolling
+        the rolling torque M (3 more)."""
+        return 6 if self.rolling_spring else 3
 
     @property
     def cohesion_code(self) -> int:

@@ -121,7 +121,9 @@ class Simulation:
         n_mat = len(materials.materials)
         if len(particles) and (particles.material.min() < 0 or particles.material.max() >= n_mat):
             raise InputError("particles.material", int(particles.material.max()), f"< {n_mat}")
-        self.geometry = GeometryContacts(geometries, geometry_capacity)
+        self.geometry = GeometryContacts(
+            geometries, geometry_capacity, history_width=self.options.history_width
+        )
         for g in self.geometry.geometries:
             if not 0 <= g.material < n_mat:
                 raise InputError(f"geometry[{g.name}].material", g.material, f"0..{n_mat - 1}")
@@ -143,7 +145,7 @@ class Simulation:
         self.dt = self.time_step.dt
         if skin is None:
             skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
-        self.neighbors = NeighborList(neighbor_capacity, skin)
+        self.neighbors = NeighborList(neighbor_capacity, skin, self.options.history_width)
         self.geometry.skin = self.neighbors.skin
         self.time = 0.0
         self.steps = 0

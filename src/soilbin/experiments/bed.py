@@ -27,7 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from soilbin.config import BedConfig, SoilConfig
-from soilbin.engine import ContactOptions, Particles
+from soilbin.engine import Particles
 from soilbin.engine.factory import fill_box
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import Motion, Plane, box_walls
@@ -164,7 +164,7 @@ def prepare_bed(
         bed = bed.model_copy(update={"soil": soil})
     soil = bed.soil
     table = soil.material_table()
-    options = ContactOptions(cohesion_version=soil.cohesion_version)
+    options = soil.contact_options()
     fill_top = {
         "tall-fill": bed.fill_height,
         "surcharge": bed.surcharge_fill_height,

@@ -408,7 +408,6 @@ def run_lifting_cylinder(
     >>> 0.0 < result.pile.pile_height < 0.06
     True
     """
-    from soilbin.engine import ContactOptions
     from soilbin.engine.simulation import Simulation
     from soilbin.engine.walls import Cylinder, Motion, Plane
     from soilbin.experiments.settling import settle
@@ -423,7 +422,7 @@ def run_lifting_cylinder(
     extent = 4.0 * r_cap + test.pipe_height
     domain = ((-extent, -extent, -0.05), (extent, extent, 2.0 * extent))
     sim = Simulation(particles, soil.material_table(), [floor, cap, pipe],
-                     options=ContactOptions(cohesion_version=soil.cohesion_version),
+                     options=soil.contact_options(),
                      threads=threads, domain=domain)  # fmt: skip
     settled = settle(sim, test.settle_max_time, progress=progress, label="settling column")
     tops = sim.p["position"][:, 2] + sim.p["radius"]

@@ -26,7 +26,7 @@ from soilbin.analysis.metrics import TillageAnalysis, analyse_tillage
 from soilbin.analytic.godwin_odogherty import godwin_odogherty_draft
 from soilbin.analytic.wedge import SoilStrength
 from soilbin.config import Scenario, ToolConfig, dump_scenario
-from soilbin.engine import ContactOptions, Particles
+from soilbin.engine import Particles
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import Motion, TriangleMesh, box_walls
 from soilbin.errors import InputError
@@ -142,7 +142,7 @@ def simulate_pass(
         particles,
         soil.material_table(),
         geometries,
-        options=ContactOptions(cohesion_version=soil.cohesion_version),
+        options=soil.contact_options(),
         dt=run.dt,
         threads=run.threads,
         domain=domain,

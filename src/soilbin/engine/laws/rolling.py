@@ -1,9 +1,14 @@
-"""Rolling friction: constant directional torque (EDEM type A, Sakaguchi), CONTACT_MODELS.md §4.
+"""Rolling friction, CONTACT_MODELS.md §4.
 
-τ_i = −μ_r |F_n| r_i ω̂_i. Every contact of particle i pushes against the same direction ω̂_i,
-so the kernels accumulate only the magnitude Σ μ_r |F_n| r_i per particle; the integrator then
-reduces |ω_i| by Δt Σ/I without letting it reverse (the limiter), which is exact for a constant
-torque and removes the chatter around ω = 0.
+Type A (EDEM's default, Sakaguchi): constant directional torque τ_i = −μ_r |F_n| r_i ω̂_i.
+Every contact of particle i pushes against the same direction ω̂_i, so the kernels accumulate
+only the magnitude Σ μ_r |F_n| r_i per particle; the integrator then reduces |ω_i| by Δt Σ/I
+without letting it reverse (the limiter), which is exact for a constant torque and removes the
+chatter around ω = 0.
+
+Type C (elastic–plastic spring, Ai et al. 2011, without its optional viscous term): a torque M
+per contact, history like the tangential spring, built by the relative rolling rotation,
+ΔM = −k_r ω_r Δt with k_r = 2.25 K1 μ_r² R_r², and capped at μ_r R_r F_n.
 """
 
 import math
@@ -42,3 +47,46 @@ def apply_rolling_resistance(wx, wy, wz, torque_magnitude, inertia, dt):
         return 0.0, 0.0, 0.0
     s = reduced / w
     return wx * s, wy * s, wz * s
+
+
+@njit(cache=True, inline="always")
+def rolling_spring_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz, dt, kr, limit):
+    """Type C rolling torque on particle i after one step, N·m (also its new history).
+
+    Parameters
+    ----------
+    mx, my, mz : float
+        Rolling torque from the previous step, N·m.
+    nx, ny, nz : float
+        Unit contact normal.
+    wrx, wry, wrz : float
+        Angular velocity of i relative to the other body, rad/s (its twist about n is dropped).
+    dt : float
+        Time step, s.
+    kr : float
+        Rolling stiffness, N·m/rad.
+    limit : float
+        Largest torque μ_r R_r F_n, N·m (≥ 0).
+
+    Examples
+    --------
+    >>> [round(c, 12) for c in rolling_spring_torque(0., 0., 0., 0., 0., 1., 2., 0., 5.,
+    ...                                              1e-3, 0.1, 1.0)]  # −k_r ω_t Δt
+    [-0.0002, 0.0, 0.0]
+    >>> rolling_spring_torque(0., 0., 0., 0., 0., 1., 2., 0., 0., 1.0, 1.0, 0.5)  # capped
+    (-0.5, 0.0, 0.0)
+    """
+    old2 = mx * mx + my * my + mz * mz
+    mn = mx * nx + my * ny + mz * nz
+    mx -= mn * nx  # rotate into the current tangent plane, keeping the magnitude
+    my -= mn * ny
+    mz -= mn * nz
+    new2 = mx * mx + my * my + mz * mz
+    scale = math.sqrt(old2 / new2) if (new2 > 0.0 and mn != 0.0) else 1.0
+    wn = wrx * nx + wry * ny + wrz * nz
+    mx = mx * scale - kr * (wrx - wn * nx) * dt
+    my = my * scale - kr * (wry - wn * ny) * dt
+    mz = mz * scale - kr * (wrz - wn * nz) * dt
+    m2 = mx * mx + my * my + mz * mz
+    s = limit / math.sqrt(m2) if m2 > limit * limit else 1.0
+    return mx * s, my * s, mz * s
