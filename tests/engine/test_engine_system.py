@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from scipy.spatial import cKDTree
 
-from soilbin.engine import Particles
+from soilbin.engine import ContactOptions, Particles
 from soilbin.engine.factory import fill_box
 from soilbin.engine.geometry_contacts import GeometryContacts
 from soilbin.engine.neighbors import NeighborList
@@ -163,12 +163,15 @@ def test_neighbour_capacity_overflow_raises_naming_the_capacity():
         Simulation(p, paper_loam(), gravity=(0, 0, 0), neighbor_capacity=2, threads=1)
 
 
-def test_restart_from_a_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
+@pytest.mark.parametrize("rolling_model", ["A", "C"])
+def test_restart_from_a_checkpoint_reproduces_the_uninterrupted_run(tmp_path, rolling_model):
     lo, hi = (0.0, 0.0, 0.0), (0.05, 0.05, 0.08)
     p = fill_box(lo, hi, 0.008, 2000.0, seed=5)
+    options = ContactOptions(rolling_model=rolling_model)
 
     def scene():
-        return Simulation(p.take(np.arange(len(p))), paper_loam(), box_walls(lo, hi, 1), threads=1)
+        return Simulation(p.take(np.arange(len(p))), paper_loam(), box_walls(lo, hi, 1),
+                          threads=1, options=options)  # fmt: skip
 
     whole = scene()
     whole.run(0.04, progress=False)
