@@ -101,10 +101,11 @@ def run_engine_benchmark(
     threads: int | None = None,
     progress: bool | None = None,
     repeat: int = 1,
+    rolling_model: str = "A",
 ) -> BenchmarkResult:
     """Time *steps* steps of a tool entering a settled bed of about *n_particles* particles,
     *repeat* times from the same start (the median run is reported: two-thread timings on a
-    shared machine vary by ±20 %).
+    shared machine vary by ±20 %), with rolling friction of type *rolling_model* ("A" or "C").
 
     Examples
     --------
@@ -118,10 +119,12 @@ def run_engine_benchmark(
         raise InputError("steps", steps, ">= 1")
     if repeat < 1:
         raise InputError("repeat", repeat, ">= 1")
+    options = ContactOptions(rolling_model=rolling_model)
     baseline = _peak_rss()
     tile = settled_tile(progress)
     bed, (length, width) = tiled_bed(n_particles, tile)
-    results = [_timed_run(bed, length, width, steps, threads, progress) for _ in range(repeat)]
+    results = [_timed_run(bed, length, width, steps, threads, progress, options)
+               for _ in range(repeat)]  # fmt: skip
     peak = _peak_rss()
     rates = [r["particle_steps_per_second"] for r in results]
     median = results[int(np.argsort(rates)[(len(rates) - 1) // 2])]
@@ -130,7 +133,7 @@ def run_engine_benchmark(
                            backend="numba-cpu", runs=rates)  # fmt: skip
 
 
-def _timed_run(bed, length, width, steps, threads, progress) -> dict:
+def _timed_run(bed, length, width, steps, threads, progress, options) -> dict:
     from soilbin.geometry import build_bioinspired_shank
 
     mesh = build_bioinspired_shank(rake_angle_deg=35.0)
@@ -139,7 +142,7 @@ def _timed_run(bed, length, width, steps, threads, progress) -> dict:
                                      start_time=0.0, center=(-0.005, 0, -0.2)))  # fmt: skip
     walls = box_walls((0.0, -0.5 * width, -TILE.depth), (length, 0.5 * width, 1.0), STEEL)
     sim = Simulation(bed.take(np.arange(len(bed))), TILE.soil.material_table(), [*walls, tool],
-                     threads=threads, options=ContactOptions())  # fmt: skip
+                     threads=threads, options=options)  # fmt: skip
     sim.run(20 * sim.dt, progress=False)  # the seams heal; the tool moves 1.3 mm meanwhile
     for key in sim.timings:
         sim.timings[key] = 0.0

@@ -22,13 +22,19 @@ def register(app: typer.Typer) -> None:
             "--repeat",
             help="runs from the same start; the median is reported, every rate listed",
         ),
+        rolling: str = typer.Option("A", "--rolling", help="rolling friction model: A or C"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
         """A shank entering a settled cohesive bed (Table 3 soil, 8 mm), full contact law."""
         from soilbin.benchmark import run_engine_benchmark
 
         result = run_engine_benchmark(
-            particles, steps, threads, progress=False if as_json else None, repeat=repeat
+            particles,
+            steps,
+            threads,
+            progress=False if as_json else None,
+            repeat=repeat,
+            rolling_model=rolling,
         )
         if as_json:
             typer.echo(json.dumps(result.as_dict()))
