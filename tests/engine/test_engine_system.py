@@ -268,3 +268,25 @@ def test_geometry_history_of_the_first_checkpoint_format_loads():
                    "geo_last": np.zeros((5, 7))})  # fmt: skip
     assert g.rows.tolist() == [1, 3] and g.count.tolist() == [2, 1]
     np.testing.assert_array_equal(g.spring[1], spring[3])
+
+
+def _pair_springs_by_ids(sim):
+    nl, ids = sim.neighbors, sim.p["ids"]
+    rows = np.repeat(np.arange(sim.n), nl.row_lengths())
+    return {(int(ids[i]), int(ids[j])): xi.copy()
+            for i, j, xi in zip(rows, nl.nbr, nl.spring, strict=True) if xi.any()}  # fmt: skip
+
+
+def test_deleting_particles_leaves_the_survivors_springs_as_the_step_made_them(settled_bed):
+    sim = copy.deepcopy(settled_bed)
+    sim.p["velocity"][:, 0] += 0.01  # some sliding, so springs change every step
+    sim.run(20 * sim.dt, progress=False)
+    before = _pair_springs_by_ids(sim)
+    assert len(before) > 100
+    sim.delete_above(float(np.median(sim.p["position"][:, 2])))
+    after = _pair_springs_by_ids(sim)
+    kept = [key for key in before if key in after or key[::-1] in after]
+    assert len(kept) > 50
+    for a, b in kept:
+        spring = after[(a, b)] if (a, b) in after else -after[(b, a)]
+        np.testing.assert_array_equal(spring, before[(a, b)])

@@ -193,7 +193,10 @@ class Simulation:
         return len(self.p["radius"])
 
     def delete_particles(self, mask: np.ndarray) -> int:
-        """Remove the particles where *mask* is True; return how many were removed."""
+        """Remove the particles where *mask* is True; return how many were removed.
+
+        The forces are recomputed without the removed particles; the contact history is
+        left as this step made it (recomputing would otherwise advance the springs twice)."""
         mask = np.asarray(mask, bool)
         self.synchronize()
         keep = np.flatnonzero(~mask)
@@ -204,7 +207,12 @@ class Simulation:
             self.p[k] = take_rows(self.p[k], keep)
         self.geometry.reorder(keep)
         self._rebuild(keep.astype(np.int64))
+        nl = self.neighbors
+        pair_history = (nl.delta0.copy(), nl.spring.copy())
+        geometry_history = self.geometry.arrays()
         self._compute_forces_after_change()
+        nl.delta0[:], nl.spring[:] = pair_history
+        self.geometry.load_arrays(geometry_history)
         return removed
 
     def delete_above(self, z: float) -> int:
