@@ -25,6 +25,7 @@ from soilbin.engine.geometry_kernels import (
     geometry_forces,
     near_geometry,
     near_triangles,
+    triangle_normals,
 )
 from soilbin.engine.neighbors import widen_springs
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
@@ -66,6 +67,8 @@ class GeometryContacts:
             self.tri_geom[at : at + len(m.faces)] = self.index[m.name]
             at += len(m.faces)
         self.last = np.zeros((len(self.geometries), 7))
+        self._plane_geom = np.array([self.index[p.name] for p in self.planes], np.int64)
+        self._cylinder_geom = np.array([self.index[c.name] for c in self.cylinders], np.int64)
         self.skin = float(skin)
         self.near = None  # particles that may touch geometry; None: find them at the next step
         self._found_at = None  # geometry placement when they were found
@@ -149,7 +152,8 @@ class GeometryContacts:
         self.near = np.flatnonzero(mask)
         self._move_rows(self.near)
         self._triangles = near_triangles(p["position"], p["radius"], margin, self.near, tri,
-                                         lo, cell, dims, start, items)  # fmt: skip
+                                         triangle_normals(tri), lo, cell, dims, start,
+                                         items)  # fmt: skip
         self._found_at = placement
 
     def _move_rows(self, near: np.ndarray) -> None:
@@ -183,17 +187,15 @@ class GeometryContacts:
             omega[k] = geo.motion.omega_at(t)
             center[k] = geo.reference_point(t)
         pp, pn, cb, ca, tri = placement
-        planes = (pp, pn, np.array([self.index[p.name] for p in self.planes], np.int64))
+        planes = (pp, pn, self._plane_geom)
         cylinders = (
             cb,
             ca,
             np.array([c.radius for c in self.cylinders], float),
             np.array([c.length for c in self.cylinders], float),
-            np.array([self.index[c.name] for c in self.cylinders], np.int64),
+            self._cylinder_geom,
         )
-        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        length = np.linalg.norm(normal, axis=1)
-        normal = np.ascontiguousarray(normal / np.where(length > 0, length, 1.0)[:, None])
+        normal = triangle_normals(tri)
         return (
             mat,
             vel,

@@ -95,6 +95,35 @@ def closest_point_on_triangle(px, py, pz, tri):
 
 
 @njit(cache=True)
+def triangle_normals(tri):
+    """Unit normals (T, 3) of triangles (T, 3, 3) by the right-hand rule (zero for a
+    degenerate triangle).
+
+    Examples
+    --------
+    >>> triangle_normals(np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])).tolist()
+    [[0.0, 0.0, 1.0]]
+    """
+    out = np.zeros((tri.shape[0], 3))
+    for t in range(tri.shape[0]):
+        ux, uy, uz = (
+            tri[t, 1, 0] - tri[t, 0, 0],
+            tri[t, 1, 1] - tri[t, 0, 1],
+            tri[t, 1, 2] - tri[t, 0, 2],
+        )
+        vx, vy, vz = (
+            tri[t, 2, 0] - tri[t, 0, 0],
+            tri[t, 2, 1] - tri[t, 0, 1],
+            tri[t, 2, 2] - tri[t, 0, 2],
+        )
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            out[t, 0], out[t, 1], out[t, 2] = nx / length, ny / length, nz / length
+    return out
+
+
+@njit(cache=True)
 def build_triangle_grid(tri, margin, cell):
     """Bin triangles into a uniform grid: each triangle in every cell its AABB ± margin meets.
 
@@ -434,8 +463,8 @@ def near_geometry(
 
 
 @njit(parallel=True, cache=True)
-def near_triangles(x, radius, margin, near, tri, grid_lo, grid_cell, grid_dims, grid_start,
-                   grid_items):  # fmt: skip
+def near_triangles(x, radius, margin, near, tri, tri_normal, grid_lo, grid_cell, grid_dims,
+                   grid_start, grid_items):  # fmt: skip
     """Candidate triangles of each particle in *near*: those within R + *margin* (m) of its
     centre, from its cell of the triangle grid. Returns CSR ``(start, items)`` by position
     in *near*.
@@ -445,8 +474,8 @@ def near_triangles(x, radius, margin, near, tri, grid_lo, grid_cell, grid_dims, 
     >>> tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
     >>> lo, dims, gs, gi = build_triangle_grid(tri, 0.01, 0.5)
     >>> x = np.array([[0.2, 0.2, 0.005], [0.2, 0.2, 0.5]])
-    >>> start, items = near_triangles(x, np.full(2, 0.004), 0.002, np.arange(2), tri, lo, 0.5,
-    ...                               dims, gs, gi)
+    >>> start, items = near_triangles(x, np.full(2, 0.004), 0.002, np.arange(2), tri,
+    ...                               triangle_normals(tri), lo, 0.5, dims, gs, gi)
     >>> start.tolist(), items.tolist()
     ([0, 1, 1], [0])
     """
@@ -473,6 +502,11 @@ def near_triangles(x, radius, margin, near, tri, grid_lo, grid_cell, grid_dims, 
             found = 0
             for s in range(grid_start[cell], grid_start[cell + 1]):
                 t = grid_items[s]
+                sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
+                      + (py - tri[t, 0, 1]) * tri_normal[t, 1]
+                      + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
+                if sd >= reach or sd <= -reach:  # the triangle's plane is already too far
+                    continue
                 qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
                 if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach:
                     if two_pass == 1:
