@@ -4,10 +4,11 @@ torque and contact count.
 
 Only particles that may touch some geometry are visited each step. They are found (with the
 triangle grid) when the neighbour list is rebuilt, and again whenever some geometry has moved
-more than half the skin since: between list rebuilds a particle moves at most half the skin
-from where the list was built, so at most one skin from where the near set was found, and the
-geometry at most half the skin, so every particle within R + 1.5 skin of a geometry is kept.
-A geometry turned (a rotated plane or cylinder axis) is found again every step it turns.
+farther than its travel allowance since: between list rebuilds a particle moves at most half
+the skin from where the list was built, so at most one skin from where the near set was
+found; a geometry that was still when they were found has no allowance, a moving one
+``TRAVEL`` skins. So every particle within R + skin + allowance of a geometry is kept. A
+geometry turned (a rotated plane or cylinder axis) is found again every step it turns.
 
 The contact history (plastic overlap and tangential spring per contact slot) is kept only for
 the near particles, one row each, in their order: a particle farther than R from every
@@ -30,6 +31,8 @@ from soilbin.engine.geometry_kernels import (
 from soilbin.engine.neighbors import widen_springs
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
+
+TRAVEL = 2.0  # how far (in skins) a moving geometry may go before its near set is found again
 
 
 class GeometryContacts:
@@ -72,6 +75,7 @@ class GeometryContacts:
         self.skin = float(skin)
         self.near = None  # particles that may touch geometry; None: find them at the next step
         self._found_at = None  # geometry placement when they were found
+        self._allowance = None  # and how far each geometry may move before they are found again
         self._triangles = None  # candidate triangles of each near particle (CSR)
 
     def _empty_history(self) -> None:
@@ -117,28 +121,39 @@ class GeometryContacts:
             tri = np.zeros((0, 3, 3))
         return pp.reshape(-1, 3), pn.reshape(-1, 3), cb.reshape(-1, 3), ca.reshape(-1, 3), tri
 
-    def _drift(self, placement) -> float:
-        """How far (m) any geometry has moved since the near particles were found (inf when
-        a plane or cylinder has turned)."""
+    def _allowances(self):
+        """Travel allowance (m) of each plane, cylinder and of the meshes: none for a
+        geometry that is still now, ``TRAVEL`` skins for a moving one."""
+
+        def allowance(geometry):
+            return 0.0 if geometry.motion.is_still else TRAVEL * self.skin
+
+        planes = np.array([allowance(g) for g in self.planes], float)
+        cylinders = np.array([allowance(g) for g in self.cylinders], float)
+        meshes = max((allowance(g) for g in self.meshes), default=0.0)
+        return planes, cylinders, meshes
+
+    def _moved_too_far(self, placement) -> bool:
+        """Has some geometry gone past its travel allowance (or turned) since the near
+        particles were found?"""
         pp, pn, cb, ca, tri = placement
         pp0, pn0, cb0, ca0, tri0 = self._found_at
+        planes, cylinders, meshes = self._allowance
         if not (np.array_equal(pn, pn0) and np.array_equal(ca, ca0)):
-            return np.inf
-        moved = 0.0
-        if len(pp):
-            moved = max(moved, float(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)).max()))
-        if len(cb):
-            moved = max(moved, float(np.linalg.norm(cb - cb0, axis=1).max()))
-        if len(tri):
-            moved = max(moved, float(np.sqrt(((tri - tri0) ** 2).sum(axis=2).max())))
-        return moved
+            return True
+        if len(pp) and np.any(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)) > planes):
+            return True
+        if len(cb) and np.any(np.linalg.norm(cb - cb0, axis=1) > cylinders):
+            return True
+        return bool(len(tri) and np.sqrt(((tri - tri0) ** 2).sum(axis=2).max()) > meshes)
 
     def _find_near(self, p, placement) -> None:
         pp, pn, cb, ca, tri = placement
         r_max = float(p["radius"].max())
-        margin = 1.5 * self.skin
+        self._allowance = planes, cylinders, meshes = self._allowances()
+        mesh_margin = self.skin + meshes
         if len(tri):
-            reach = r_max + margin
+            reach = r_max + mesh_margin
             extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * reach
             cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
             lo, dims, start, items = build_triangle_grid(tri, reach, cell)
@@ -147,11 +162,12 @@ class GeometryContacts:
             start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
         radius = np.array([c.radius for c in self.cylinders], float)
         length = np.array([c.length for c in self.cylinders], float)
-        mask = near_geometry(p["position"], p["radius"], margin, pp, pn, cb, ca, radius, length,
-                             lo, cell, dims, start)  # fmt: skip
+        mask = near_geometry(p["position"], p["radius"], self.skin + planes, pp, pn,
+                             self.skin + cylinders, cb, ca, radius, length, lo, cell, dims,
+                             start)  # fmt: skip
         self.near = np.flatnonzero(mask)
         self._move_rows(self.near)
-        self._triangles = near_triangles(p["position"], p["radius"], margin, self.near, tri,
+        self._triangles = near_triangles(p["position"], p["radius"], mesh_margin, self.near, tri,
                                          triangle_normals(tri), lo, cell, dims, start,
                                          items)  # fmt: skip
         self._found_at = placement
@@ -220,7 +236,7 @@ class GeometryContacts:
             self.last = np.zeros((g, 7))
             return self.last
         placement = self._placement(t)
-        if self.near is None or self._drift(placement) > 0.5 * self.skin:
+        if self.near is None or self._moved_too_far(placement):
             self._find_near(p, placement)
         mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement)
         nchunks = max(1, min(64, len(self.near) // 256))  # the same sums whatever the threads

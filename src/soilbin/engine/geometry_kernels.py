@@ -406,14 +406,16 @@ def geometry_forces(
 
 @njit(parallel=True, cache=True)
 def near_geometry(
-    x, radius, margin, plane_pt, plane_n, cyl_base, cyl_axis, cyl_radius, cyl_len,
-    grid_lo, grid_cell, grid_dims, grid_start,
+    x, radius, plane_margin, plane_pt, plane_n, cyl_margin, cyl_base, cyl_axis, cyl_radius,
+    cyl_len, grid_lo, grid_cell, grid_dims, grid_start,
 ):  # fmt: skip
-    """Which particles may touch some geometry while each moves ≤ *margin* (m) closer to it.
+    """Which particles may touch some geometry while particle and geometry close in by at
+    most that geometry's margin (m).
 
     A particle is near a plane within R + margin on either side, an open cylinder within
     R + margin of its wall (and within margin of its length), a mesh when its cell of the
-    triangle grid (binned with a margin of at least R_max + margin) holds a triangle.
+    triangle grid (binned with a margin of at least R_max + the meshes' margin) holds a
+    triangle.
 
     Examples
     --------
@@ -421,17 +423,17 @@ def near_geometry(
     >>> floor = (np.zeros((1, 3)), np.array([[0.0, 0, 1]]))
     >>> grid = (np.zeros(3), 1.0, np.ones(3, np.int64), np.zeros(2, np.int64))
     >>> x = np.array([[0.0, 0, 0.005], [0.0, 0, 0.05]])
-    >>> near_geometry(x, np.full(2, 0.004), 0.002, *floor, e3, e3, np.zeros(0), np.zeros(0),
-    ...               *grid).tolist()
+    >>> near_geometry(x, np.full(2, 0.004), np.array([0.002]), *floor, np.zeros(0), e3, e3,
+    ...               np.zeros(0), np.zeros(0), *grid).tolist()
     [True, False]
     """
     n = x.shape[0]
     out = np.zeros(n, np.bool_)
     for i in prange(n):
-        reach = radius[i] + margin
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
         hit = False
         for p in range(plane_pt.shape[0]):
+            reach = radius[i] + plane_margin[p]
             dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
                     + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
             if -reach < dist < reach:
@@ -441,12 +443,13 @@ def near_geometry(
             ry = py - cyl_base[q, 1]
             rz = pz - cyl_base[q, 2]
             along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-            if along < -margin or along > cyl_len[q] + margin:
+            if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
                 continue
             ux = rx - along * cyl_axis[q, 0]
             uy = ry - along * cyl_axis[q, 1]
             uz = rz - along * cyl_axis[q, 2]
-            if abs(cyl_radius[q] - np.sqrt(ux * ux + uy * uy + uz * uz)) < reach:
+            gap = abs(cyl_radius[q] - np.sqrt(ux * ux + uy * uy + uz * uz))
+            if gap < radius[i] + cyl_margin[q]:
                 hit = True
         ci = int((px - grid_lo[0]) / grid_cell)
         cj = int((py - grid_lo[1]) / grid_cell)
