@@ -37,25 +37,27 @@ PAIR_PARAMETERS = ("k1_per_radius", "inv_e2", "kt_factor", "damping", "mu_s", "m
 N_PARAMETERS = len(PAIR_PARAMETERS)
 
 
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _staged_pair(S, b):
+    # radii, unit normal from i to j, overlap and R* of staged contact b (d > 0: it overlaps)
+    dx = S[0 * ROW + b]
+    dy = S[1 * ROW + b]
+    dz = S[2 * ROW + b]
+    ri = S[3 * ROW + b]
+    rj = S[4 * ROW + b]
+    rsum = ri + rj
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return ri, rj, dx / d, dy / d, dz / d, rsum - d, ri * rj / rsum
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _law_block(nb, S, dt, coh_version, dashpot, use_net):
     # one straight loop over staged contacts with fixed row offsets: vectorised by LLVM
-    # (error_model="numpy" lets divisions vectorise; staged contacts always overlap, d > 0)
+    # (error_model="numpy" lets divisions vectorise)
     for b in range(nb):
-        dx = S[0 * ROW + b]
-        dy = S[1 * ROW + b]
-        dz = S[2 * ROW + b]
-        ri = S[3 * ROW + b]
-        rj = S[4 * ROW + b]
+        ri, rj, nx, ny, nz, delta, r_star = _staged_pair(S, b)
         mi = S[5 * ROW + b]
         mj = S[6 * ROW + b]
-        rsum = ri + rj
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        nx = dx / d
-        ny = dy / d
-        nz = dz / d
-        delta = rsum - d
-        r_star = ri * rj / rsum
         m_star = mi * mj / (mi + mj)
         ai = ri - 0.5 * delta
         aj = rj - 0.5 * delta
@@ -93,17 +95,11 @@ def _rolling_block(nb, S, dt):
     # type C: the rolling spring of each staged contact, from the law's μ_r F (then zeroed,
     # as no type A torque is left); a loop of its own, so that both loops vectorise
     for b in range(nb):
-        dx = S[0 * ROW + b]
-        dy = S[1 * ROW + b]
-        dz = S[2 * ROW + b]
-        ri = S[3 * ROW + b]
-        rj = S[4 * ROW + b]
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        r_star = ri * rj / (ri + rj)
+        _, _, nx, ny, nz, _, r_star = _staged_pair(S, b)
         mu_r = S[25 * ROW + b]
         kr = 2.25 * S[20 * ROW + b] * r_star * mu_r * mu_r * r_star * r_star
         mx, my, mz = rolling_spring_torque(
-            S[27 * ROW + b], S[28 * ROW + b], S[29 * ROW + b], dx / d, dy / d, dz / d,
+            S[27 * ROW + b], S[28 * ROW + b], S[29 * ROW + b], nx, ny, nz,
             S[10 * ROW + b] - S[13 * ROW + b], S[11 * ROW + b] - S[14 * ROW + b],
             S[12 * ROW + b] - S[15 * ROW + b], dt, kr, S[OUT + 8 * ROW + b] * r_star,
         )  # fmt: skip
