@@ -147,7 +147,7 @@ class GeometryContacts:
             return True
         return bool(len(tri) and np.sqrt(((tri - tri0) ** 2).sum(axis=2).max()) > meshes)
 
-    def _find_near(self, p, placement) -> None:
+    def _find_near(self, p, placement, normal) -> None:
         pp, pn, cb, ca, tri = placement
         r_max = float(p["radius"].max())
         self._allowance = planes, cylinders, meshes = self._allowances()
@@ -168,8 +168,7 @@ class GeometryContacts:
         self.near = np.flatnonzero(mask)
         self._move_rows(self.near)
         self._triangles = near_triangles(p["position"], p["radius"], mesh_margin, self.near, tri,
-                                         triangle_normals(tri), lo, cell, dims, start,
-                                         items)  # fmt: skip
+                                         normal, lo, cell, dims, start, items)  # fmt: skip
         self._found_at = placement
 
     def _move_rows(self, near: np.ndarray) -> None:
@@ -189,7 +188,7 @@ class GeometryContacts:
         self.rows = near
         self.key, self.delta0, self.spring, self.count = key, delta0, spring, count
 
-    def _arrays(self, t: float, placement):
+    def _arrays(self, t: float, placement, normal):
         g = len(self.geometries)
         mat = np.array([geo.material for geo in self.geometries], np.int64)
         vel = np.zeros((max(g, 1), 3))
@@ -211,7 +210,6 @@ class GeometryContacts:
             np.array([c.length for c in self.cylinders], float),
             self._cylinder_geom,
         )
-        normal = triangle_normals(tri)
         return (
             mat,
             vel,
@@ -236,9 +234,10 @@ class GeometryContacts:
             self.last = np.zeros((g, 7))
             return self.last
         placement = self._placement(t)
+        normal = triangle_normals(placement[4])
         if self.near is None or self._moved_too_far(placement):
-            self._find_near(p, placement)
-        mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement)
+            self._find_near(p, placement, normal)
+        mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement, normal)
         nchunks = max(1, min(64, len(self.near) // 256))  # the same sums whatever the threads
         out = np.empty((nchunks, g, 7))
         worst = geometry_forces(
@@ -292,7 +291,7 @@ def _placed(geometry, point, t: float):
 
 def _turned(geometry, direction, t: float):
     """*direction* (at time 0) of *geometry* turned to *t*."""
-    if geometry.motion.is_still or not any(geometry.motion.angular_velocity):
+    if not any(geometry.motion.angular_velocity):
         return direction
     return geometry.motion.rotation(t) @ direction
 
