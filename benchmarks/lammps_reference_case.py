@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from lammps_side_by_side import run_lammps
+from lammps_side_by_side import print_comparison, run_lammps
 
 from soilbin.benchmark import TILE
 from soilbin.engine import Particles
@@ -69,13 +69,8 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory() as tmp:
         variables = ("-var", "C", str(args.cells), "-var", "N", str(args.steps))
-        theirs, failure = run_lammps(lmp, REFERENCE, args.ranks, tmp, variables)
-    if failure:
-        result["lammps"] = failure
-    else:
-        result.update(lammps_particle_steps_per_second=theirs, lammps_ranks=args.ranks,
-                      ratio_soilbin_over_lammps=ours / theirs)  # fmt: skip
-    print(json.dumps(result))
+        outcome = run_lammps(lmp, REFERENCE, args.ranks, tmp, variables)
+    print_comparison(result, ours, outcome, args.ranks)
 
 
 if __name__ == "__main__":

@@ -94,11 +94,17 @@ def main() -> None:
             law=f"hooke {kn} 0.05 tangential linear_history {0.95 * kn} 1.0 0.6",
             xlo=lo[0], xhi=hi[0], ylo=lo[1], yhi=hi[1], zlo=lo[2],
         ))  # fmt: skip
-        theirs, failure = run_lammps(lmp, script, args.ranks, tmp)
+        outcome = run_lammps(lmp, script, args.ranks, tmp)
+    print_comparison(result, ours, outcome, args.ranks)
+
+
+def print_comparison(result: dict, ours: float, outcome: tuple, ranks: int) -> None:
+    """Print *result* with LAMMPS's rate and the ratio added (or why LAMMPS failed)."""
+    theirs, failure = outcome
     if failure:
         result["lammps"] = failure
     else:
-        result.update(lammps_particle_steps_per_second=theirs, lammps_ranks=args.ranks,
+        result.update(lammps_particle_steps_per_second=theirs, lammps_ranks=ranks,
                       ratio_soilbin_over_lammps=ours / theirs)  # fmt: skip
     print(json.dumps(result))
 

@@ -123,7 +123,14 @@ def run_engine_benchmark(
     baseline = _peak_rss()
     tile = settled_tile(progress)
     bed, (length, width) = tiled_bed(n_particles, tile)
-    results = [_timed_run(bed, length, width, steps, threads, progress, options)
+    from soilbin.geometry import build_bioinspired_shank
+
+    mesh = build_bioinspired_shank(rake_angle_deg=35.0)
+    mesh.apply_translation((-0.005, 0.0, -0.2))
+    tool = TriangleMesh.from_trimesh("tool", STEEL, mesh, Motion(velocity=(1.34, 0, 0),
+                                     start_time=0.0, center=(-0.005, 0, -0.2)))  # fmt: skip
+    walls = box_walls((0.0, -0.5 * width, -TILE.depth), (length, 0.5 * width, 1.0), STEEL)
+    results = [_timed_run(bed, [*walls, tool], steps, threads, progress, options)
                for _ in range(repeat)]  # fmt: skip
     peak = _peak_rss()
     rates = [r["particle_steps_per_second"] for r in results]
@@ -133,15 +140,9 @@ def run_engine_benchmark(
                            backend="numba-cpu", runs=rates)  # fmt: skip
 
 
-def _timed_run(bed, length, width, steps, threads, progress, options) -> dict:
-    from soilbin.geometry import build_bioinspired_shank
-
-    mesh = build_bioinspired_shank(rake_angle_deg=35.0)
-    mesh.apply_translation((-0.005, 0.0, -0.2))
-    tool = TriangleMesh.from_trimesh("tool", STEEL, mesh, Motion(velocity=(1.34, 0, 0),
-                                     start_time=0.0, center=(-0.005, 0, -0.2)))  # fmt: skip
-    walls = box_walls((0.0, -0.5 * width, -TILE.depth), (length, 0.5 * width, 1.0), STEEL)
-    sim = Simulation(bed.take(np.arange(len(bed))), TILE.soil.material_table(), [*walls, tool],
+def _timed_run(bed, geometries, steps, threads, progress, options) -> dict:
+    # a copy of the bed each run: the engine steps the arrays it is given in place
+    sim = Simulation(bed.take(np.arange(len(bed))), TILE.soil.material_table(), geometries,
                      threads=threads, options=options)  # fmt: skip
     sim.run(20 * sim.dt, progress=False)  # the seams heal; the tool moves 1.3 mm meanwhile
     for key in sim.timings:
