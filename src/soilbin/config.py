@@ -213,16 +213,29 @@ def validate(model: type[BaseModel], data: dict, prefix: str = "", nested: bool 
         raise InputError(field, value, allowed) from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def read_toml(path: str | Path, field: str = "scenario") -> dict:
+    """The tables of a TOML file; a missing or malformed file is an :class:`InputError`
+    naming *field*.
+
+    Examples
+    --------
+    >>> read_toml("x.toml", "study")
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: study = 'x.toml' is not allowed: must be an existing TOML file
+    """
     path = Path(path)
     if not path.is_file():
-        raise InputError("scenario", str(path), "an existing TOML file")
+        raise InputError(field, str(path), "an existing TOML file")
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise InputError("scenario", str(path), f"valid TOML ({exc})") from None
-    return parse_scenario(data, str(path))
+        raise InputError(field, str(path), f"valid TOML ({exc})") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    return parse_scenario(read_toml(path), str(path))
 
 
 def dump_toml(data: dict) -> str:

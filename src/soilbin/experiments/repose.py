@@ -34,7 +34,6 @@ import json
 import math
 import shutil
 import time
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -45,7 +44,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from soilbin.config import SoilConfig, validate
+from soilbin.config import SoilConfig, read_toml, validate
 from soilbin.errors import InputError
 
 STEEL = 1  # material index of the pipe, cap and floor in SoilConfig.material_table()
@@ -126,14 +125,7 @@ def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
 
 def load_model_file(model: type[BaseModel], path: str | Path):
     """Read a TOML file and validate it into *model* (see :func:`parse_model`)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("scenario", str(path), "an existing TOML file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("scenario", str(path), f"valid TOML ({exc})") from None
-    return parse_model(model, data, str(path))
+    return parse_model(model, read_toml(path), str(path))
 
 
 def plain_json(value):

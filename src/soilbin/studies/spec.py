@@ -32,7 +32,6 @@ import hashlib
 import itertools
 import json
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +39,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
+from soilbin.config import read_toml
 from soilbin.errors import InputError
 
 DEFAULT_RUNNER = "soilbin.experiments.subsoiling:run_scenario"
@@ -228,7 +228,7 @@ def load_study(path: str | Path) -> Study:
     (4, 2)
     """
     path = Path(path)
-    data = _read_toml(path, "study")
+    data = read_toml(path, "study")
     return expand_study(data, base_dir=path.parent, default_name=path.stem)
 
 
@@ -303,16 +303,6 @@ def expand_study(
     )
 
 
-def _read_toml(path: Path, field: str) -> dict[str, Any]:
-    try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError:
-        raise InputError(field, str(path), "an existing TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(field, str(path), f"valid TOML ({exc})") from None
-
-
 def _input_error(exc: ValidationError) -> InputError:
     error = exc.errors()[0]
     # pydantic names the member of a union in the location, e.g. ("base", "dict[str,any]")
@@ -327,7 +317,7 @@ def _input_error(exc: ValidationError) -> InputError:
 
 
 def _load_base(base: dict[str, Any] | str, base_dir: Path) -> dict[str, Any]:
-    scenario = base if isinstance(base, dict) else _read_toml(base_dir / base, "base")
+    scenario = base if isinstance(base, dict) else read_toml(base_dir / base, "base")
     try:
         canonical_json(scenario)
     except (TypeError, ValueError):
