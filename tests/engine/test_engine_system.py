@@ -81,14 +81,21 @@ def test_settled_bed_rests_its_weight_on_the_floor(settled_bed):
     assert -floor == pytest.approx(weight, rel=0.01)
 
 
-def test_force_on_a_pressed_plate_is_the_sum_of_its_particle_contact_forces(settled_bed):
+def _pressed_bed(settled_bed, size=(0.05, 0.03, 0.01), at=(0.03, 0.04, 0.002),
+                 velocity=(0.2, 0, -0.3)):  # fmt: skip
+    """The settled bed with a box plate of *size* (m) placed *at* (x, y, height above the bed
+    top) and moving at *velocity* (m/s)."""
     sim = copy.deepcopy(settled_bed)
     top = float((sim.p["position"][:, 2] + sim.p["radius"]).max())
-    plate = trimesh.creation.box((0.05, 0.05, 0.01))
-    plate.apply_translation((0.04, 0.04, top + 0.005))
-    mesh = TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0, 0, -0.05)))
-    walls = [g for g in sim.geometry.geometries]
-    pressed = Simulation(sim.particles, sim.materials, [*walls, mesh], threads=1)
+    plate = trimesh.creation.box(size)
+    plate.apply_translation((at[0], at[1], top + at[2]))
+    mesh = TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=velocity))
+    return Simulation(sim.particles, sim.materials, [*sim.geometry.geometries, mesh], threads=1)
+
+
+def test_force_on_a_pressed_plate_is_the_sum_of_its_particle_contact_forces(settled_bed):
+    pressed = _pressed_bed(settled_bed, (0.05, 0.05, 0.01), (0.04, 0.04, 0.005), (0, 0, -0.05))
+    mesh = pressed.geometry.meshes[0]
     pressed.run(0.15, progress=False)
     g = pressed.geometry.index["plate"]
     assert pressed.geometry.last[g, 6] > 5  # several particles under the plate
@@ -200,15 +207,6 @@ def test_half_list_holds_every_pair_within_the_cutoff_exactly_once(rng):
     gap = np.linalg.norm(xs[candidates[:, 1]] - xs[candidates[:, 0]], axis=1)
     within = gap < rs[candidates[:, 0]] + rs[candidates[:, 1]] + 0.001
     assert listed == {(int(i), int(j)) for i, j in candidates[within]}
-
-
-def _pressed_bed(settled_bed):
-    sim = copy.deepcopy(settled_bed)
-    top = float((sim.p["position"][:, 2] + sim.p["radius"]).max())
-    plate = trimesh.creation.box((0.05, 0.03, 0.01))
-    plate.apply_translation((0.03, 0.04, top + 0.002))
-    mesh = TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0.2, 0, -0.3)))
-    return Simulation(sim.particles, sim.materials, [*sim.geometry.geometries, mesh], threads=1)
 
 
 def test_geometry_visits_every_particle_that_could_touch_it(settled_bed):
