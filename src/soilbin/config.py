@@ -73,33 +73,40 @@ class SoilConfig(_Model):
         )  # fmt: skip
 
 
-class BedConfig(_Model):
-    """The soil bin and how its bed is prepared.
+class FillConfig(_Model):
+    """How a container is filled and its packing prepared: particle size and the protocol.
 
-    The bed spans x ∈ [0, length], y ∈ [−width/2, width/2], z ∈ [−depth, 0] once prepared.
     Protocols: ``tall-fill`` (the paper's: fill ``fill_height``, settle, trim to ``depth``,
     relax), ``surcharge`` (fill ``surcharge_fill_height``, settle, press a plate with
     ``surcharge_stress``, lift it, trim, relax) and ``direct`` (fill to about the depth, settle,
     trim, relax; looser, for quick tests).
     """
 
-    length: float = Field(2.0, gt=0, description="m")
-    width: float = Field(0.8, gt=0, description="m")
     depth: float = Field(0.25, gt=0, description="m, after trimming")
     particle_diameter: float = Field(0.008, gt=0, description="m, nominal")
     size_distribution: Literal["uniform", "normal"] = "normal"
     size_min: float = Field(0.95, gt=0)
     size_max: float = Field(1.05, gt=0)
     protocol: Literal["tall-fill", "surcharge", "direct"] = "tall-fill"
-    fill_solid_fraction: float = Field(
-        0.3, gt=0, le=0.37, description="of the random fill (random addition jams near 0.38)"
-    )
     fill_height: float = Field(0.9, gt=0, description="m, tall-fill protocol")
     surcharge_fill_height: float = Field(0.6, gt=0, description="m")
     surcharge_stress: float = Field(3750.0, ge=0, description="Pa")
     settle_max_time: float = Field(3.0, gt=0, description="s")
     relax_time: float = Field(0.2, ge=0, description="s")
     seed: int = 1
+
+
+class BedConfig(FillConfig):
+    """The soil bin and how its bed is prepared (the fill fields: :class:`FillConfig`).
+
+    The bed spans x ∈ [0, length], y ∈ [−width/2, width/2], z ∈ [−depth, 0] once prepared.
+    """
+
+    length: float = Field(2.0, gt=0, description="m")
+    width: float = Field(0.8, gt=0, description="m")
+    fill_solid_fraction: float = Field(
+        0.3, gt=0, le=0.37, description="of the random fill (random addition jams near 0.38)"
+    )
     soil: SoilConfig = SoilConfig()
 
     @model_validator(mode="after")

@@ -27,11 +27,10 @@ import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
-from soilbin.config import BedConfig, SoilConfig
+from soilbin.config import BedConfig, FillConfig, SoilConfig, _Model
 from soilbin.errors import InputError
 
 #: Smallest container side, in particle diameters: the control volume (the middle half) then
@@ -39,11 +38,7 @@ from soilbin.errors import InputError
 MIN_WIDTH_IN_DIAMETERS = 12.0
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class PackingTestConfig(_Model):
+class PackingTestConfig(FillConfig):
     """Container and preparation protocol of the packing test (SI units).
 
     Defaults: a 0.2 × 0.2 m container of 8 mm particles trimmed to the bin's 0.25 m depth after
@@ -52,18 +47,6 @@ class PackingTestConfig(_Model):
 
     container_length: float = Field(0.2, gt=0, description="m")
     container_width: float = Field(0.2, gt=0, description="m")
-    depth: float = Field(0.25, gt=0, description="m, after trimming")
-    particle_diameter: float = Field(0.008, gt=0, description="m, nominal")
-    size_distribution: Literal["uniform", "normal"] = "normal"
-    size_min: float = Field(0.95, gt=0)
-    size_max: float = Field(1.05, gt=0)
-    protocol: Literal["tall-fill", "surcharge", "direct"] = "tall-fill"
-    fill_height: float = Field(0.9, gt=0, description="m, tall-fill protocol")
-    surcharge_fill_height: float = Field(0.6, gt=0, description="m")
-    surcharge_stress: float = Field(3750.0, ge=0, description="Pa")
-    settle_max_time: float = Field(3.0, gt=0, description="s")
-    relax_time: float = Field(0.2, ge=0, description="s")
-    seed: int = 1
 
     @model_validator(mode="after")
     def _check(self):
@@ -94,14 +77,8 @@ class PackingTestConfig(_Model):
         >>> PackingTestConfig().bed_config().length
         0.2
         """
-        return BedConfig(
-            length=self.container_length, width=self.container_width, depth=self.depth,
-            particle_diameter=self.particle_diameter, size_distribution=self.size_distribution,
-            size_min=self.size_min, size_max=self.size_max, protocol=self.protocol,
-            fill_height=self.fill_height, surcharge_fill_height=self.surcharge_fill_height,
-            surcharge_stress=self.surcharge_stress, settle_max_time=self.settle_max_time,
-            relax_time=self.relax_time, seed=self.seed,
-        )  # fmt: skip
+        fill = self.model_dump(include=set(FillConfig.model_fields))
+        return BedConfig(length=self.container_length, width=self.container_width, **fill)
 
 
 class PackingScenario(_Model):

@@ -38,20 +38,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 from scipy import stats
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from soilbin.config import SoilConfig, read_toml, validate
+from soilbin.config import SoilConfig, _Model, read_toml, validate
 from soilbin.errors import InputError
 
 STEEL = 1  # material index of the pipe, cap and floor in SoilConfig.material_table()
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class ReposeTestConfig(_Model):
