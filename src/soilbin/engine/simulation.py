@@ -212,6 +212,7 @@ class Simulation:
         geometry_history = self.geometry.arrays()
         self._compute_forces_after_change()
         nl.delta0[:], nl.spring[:] = pair_history
+        geometry_history["geo_last"] = self.geometry.last  # the recomputed geometry forces
         self.geometry.load_arrays(geometry_history)
         return removed
 
