@@ -121,8 +121,10 @@ class Simulation:
         n_mat = len(materials.materials)
         if len(particles) and (particles.material.min() < 0 or particles.material.max() >= n_mat):
             raise InputError("particles.material", int(particles.material.max()), f"< {n_mat}")
+        if skin is None:
+            skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
         self.geometry = GeometryContacts(
-            geometries, geometry_capacity, history_width=self.options.history_width
+            geometries, geometry_capacity, skin, history_width=self.options.history_width
         )
         for g in self.geometry.geometries:
             if not 0 <= g.material < n_mat:
@@ -143,10 +145,7 @@ class Simulation:
             [g.material for g in self.geometry.geometries], materials, dt, steps_per_contact_period,
         )  # fmt: skip
         self.dt = self.time_step.dt
-        if skin is None:
-            skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
         self.neighbors = NeighborList(neighbor_capacity, skin, self.options.history_width)
-        self.geometry.skin = self.neighbors.skin
         self.time = 0.0
         self.steps = 0
         self.contact_count = 0
