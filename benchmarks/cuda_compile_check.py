@@ -48,7 +48,8 @@ def record(path: str) -> None:
         sim.drag = 10.0
         for _ in range(3):
             sim.step()
-        sim.freeze(Freezing(("plate",), wake_distance=0.005, check_interval=1))
+        sim.freeze(Freezing(("plate",), wake_distance=0.005, check_interval=1,
+                            sleep_speed=0.001))  # fmt: skip
         sim.set_velocity((0.0, 0.0, 0.01))
         sim.step()
         sim.unfreeze()

@@ -112,7 +112,13 @@ class FillConfig(_Model):
     surcharge_fill_height: float = Field(0.6, gt=0, description="m")
     surcharge_stress: float = Field(3750.0, ge=0, description="Pa")
     settle_max_time: float = Field(3.0, gt=0, description="s")
-    relax_time: float = Field(0.2, ge=0, description="s")
+    relax_time: float = Field(0.2, ge=0, description="s: shortest relax after the trim")
+    relax_max_time: float = Field(
+        1.0, ge=0, description="s: longest relax, while the bed is not yet at rest"
+    )
+    rest_speed: float = Field(
+        0.005, gt=0, description="m/s: the bed is at rest once 99 % of its particles are slower"
+    )
     fill_solid_fraction: float = Field(
         0.3, gt=0, le=0.37, description="of the random fill (random addition jams near 0.38)"
     )
@@ -184,6 +190,11 @@ class RunConfig(_Model):
     freeze_wake_speed: float = Field(
         0.005, gt=0, description="m/s: frozen soil touched by soil this fast wakes"
     )
+    freeze_sleep_speed: float | None = Field(
+        0.0005, gt=0, description="m/s: soil away from the tool slower than this for "
+        "freeze_sleep_time freezes again (unset: never)",
+    )  # fmt: skip
+    freeze_sleep_time: float = Field(0.05, gt=0, description="s")
     start_clearance: float = Field(0.05, ge=0, description="m between tool and bed at start")
     snapshot_interval: float = Field(0.1, gt=0, description="s")
     paraview: bool = True
@@ -221,12 +232,9 @@ class AnalysisConfig(_Model):
     draft_start: float | None = Field(None, description="m of tool travel; default: automatic")
     draft_end: float | None = Field(None, description="m")
     draft_window: float | None = Field(
-        None, gt=0, description="m of travel per window of the steady-state detector; "
-        "default 10 particle diameters (at least 0.05 m)",
+        None, gt=0, description="m of travel between the steady-state detector's candidate "
+        "starts; default 10 particle diameters (at least 0.05 m)",
     )  # fmt: skip
-    draft_band: float = Field(
-        0.1, gt=0, lt=1, description="relative band the window means of a steady draft keep"
-    )
     draft_min_length: float = Field(
         0.3, ge=0, description="m: shortest collection window a steady draft is reported over"
     )
@@ -332,8 +340,37 @@ def read_toml(path: str | Path, field: str = "scenario") -> dict:
 
 def load_scenario(path: str | Path, overrides=()) -> Scenario:
     """Read and validate a scenario TOML file, with ``KEY=VALUE`` *overrides* applied first
-    (see :func:`apply_overrides`)."""
-    return parse_scenario(apply_overrides(read_toml(path), overrides), str(path))
+    (see :func:`apply_overrides`) and a ``bed.soil_file`` included
+    (:func:`include_soil_file`, relative to the scenario's folder)."""
+    data = apply_overrides(read_toml(path), overrides)
+    return parse_scenario(include_soil_file(data, Path(path).parent), str(path))
+
+
+def include_soil_file(data: dict, base_dir: str | Path = ".") -> dict:
+    """*data* with its ``bed.soil_file`` (a TOML file holding a ``[bed.soil]`` table, such as
+    the ``soil.toml`` ``soilbin calibrate`` writes) read into ``bed.soil``; keys the scenario
+    gives in its own ``[bed.soil]`` win. The path is relative to *base_dir*.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "soil.toml").write_text("[bed.soil]\\nyield_strength = 40000.0\\n")
+    >>> include_soil_file({"bed": {"soil_file": "soil.toml"}}, d)
+    {'bed': {'soil': {'yield_strength': 40000.0}}}
+    """
+    bed = data.get("bed")
+    if not isinstance(bed, dict) or "soil_file" not in bed:
+        return data
+    bed = dict(bed)
+    name = bed.pop("soil_file")
+    file = Path(base_dir) / str(name)
+    included = read_toml(file, "bed.soil_file")
+    soil = included.get("bed", {}).get("soil") if isinstance(included.get("bed"), dict) else None
+    if not isinstance(soil, dict):
+        raise InputError("bed.soil_file", str(name), "a TOML file with a [bed.soil] table")
+    bed["soil"] = {**soil, **bed.get("soil", {})}
+    return {**data, "bed": bed}
 
 
 def parse_override(text: str) -> tuple[list[str], object]:

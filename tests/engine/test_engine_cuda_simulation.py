@@ -2,6 +2,7 @@
 simulator where there is no GPU): agreement over many steps, history across rebuilds,
 checkpoints, geometry force recording, deletion and domain loss, and the experiments' use."""
 
+import itertools
 import os
 import subprocess
 import sys
@@ -78,7 +79,8 @@ cpu, gpu = pair_of_runs(bed, lambda: plate_scene(bed, velocity=(0.5, 0.0, -1.0))
                         options=options)
 for sim in (cpu, gpu):
     sim.drag = 20.0
-    sim.freeze(Freezing(("plate",), wake_distance=0.004, wake_speed=1e-3, check_interval=3))
+    sim.freeze(Freezing(("plate",), wake_distance=0.004, wake_speed=1e-3, check_interval=3,
+                        sleep_speed=9e-4, sleep_time=6 * sim.dt))
 assert 0 < cpu.active_count < cpu.n, cpu.active_count
 for _ in range(15):
     cpu.step()
@@ -254,7 +256,7 @@ def test_cuda_engine_benchmark_reports_the_cpu_fields(bed):
 
     def run(backend):
         walls = box_walls((0, 0, 0), (0.04, 0.04, 0.08), 1)
-        return benchmark._timed_run(bed, walls, 3, 1, False, ContactOptions(), backend)
+        return benchmark._timed_run(bed, walls, 3, 1, False, ContactOptions(), backend=backend)
 
     cpu, gpu = run("cpu"), run("cuda")
     assert set(gpu) == set(cpu) and gpu["particles"] == len(bed)
@@ -394,6 +396,27 @@ def test_cuda_freezing_agrees_with_the_cpu_and_keeps_the_frozen_history(bed):
     assert on_cpu.active_count == gpu.active_count
     gpu.unfreeze()
     assert gpu.active_count == gpu.n and gpu.freezing is None
+
+
+def test_cuda_soil_at_rest_freezes_again_as_on_the_cpu(bed):
+    from soilbin.engine.freezing import Freezing
+
+    cpu, gpu = pair_of_runs(bed, lambda: _probe_scene(bed))
+    settings = Freezing(("probe",), wake_distance=0.008, wake_speed=0.02, check_interval=2,
+                        sleep_speed=0.019, sleep_time=4 * cpu.dt)  # fmt: skip
+    for sim in (cpu, gpu):
+        sim.freeze(settings)
+        sim.set_velocity([0.0, 0.0, 0.05])
+    counts = []
+    for _ in range(8):
+        _step_both(cpu, gpu, 1)
+        counts.append(gpu.active_count)
+        np.testing.assert_array_equal(by_id(gpu, "active"), by_id(cpu, "active"))
+        np.testing.assert_array_equal(by_id(gpu, "resting"), by_id(cpu, "resting"))
+    fell_asleep = any(b < a for a, b in itertools.pairwise(counts))
+    assert fell_asleep and counts[-1] > min(counts), counts  # and woke again
+    diff = relative_difference(cpu, gpu)
+    assert diff["position"] < 1e-13 and diff["velocity"] < 1e-11, diff
 
 
 def _pairs_by_ids(arrays):

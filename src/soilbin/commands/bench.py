@@ -23,6 +23,9 @@ def register(app: typer.Typer) -> None:
             help="runs from the same start; the median is reported, every rate listed",
         ),
         rolling: str = typer.Option("A", "--rolling", help="rolling friction model: A or C"),
+        freeze: bool = typer.Option(
+            False, "--freeze", help="freeze the soil farther than 0.15 m from the tool"
+        ),
         backend: str = typer.Option("cpu", "--backend", help="engine backend: cpu or cuda"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     ) -> None:
@@ -36,6 +39,7 @@ def register(app: typer.Typer) -> None:
             progress=False if as_json else None,
             repeat=repeat,
             rolling_model=rolling,
+            freeze=freeze,
             backend=backend,
         )
         if as_json:

@@ -2,7 +2,8 @@
 depth, relax; saved to a file and reused by every tool run on the same seed.
 
 Because HSCM keeps plastic overlap, the overburden present while the bed settles sets its
-density (CONTACT_MODELS.md §8). Three protocols:
+density (docs/contact_models.md, "Bed density comes from the fill protocol"). Three
+protocols:
 
 - ``tall-fill`` — the paper's: fill ``fill_height`` (0.9 m), settle, delete everything above
   the surface z = 0, relax;
@@ -366,16 +367,24 @@ class _Preparation:
             stages.append({"stage": "trim", "removed": removed, "surface_z": 0.0})
             self._enter("relax")
         if meta["stage"] == "relax":
-            if bed.relax_time > 0:
+            longest = max(bed.relax_time, bed.relax_max_time)
+            start = meta["stage_start_steps"]
 
-                def relaxing(_s) -> bool:
-                    self.save()
+            def at_rest(s) -> bool:
+                self.save()
+                if (s.steps - start) * s.dt < bed.relax_time - 0.5 * s.dt:
                     return False
+                speed = np.linalg.norm(s.state.velocity, axis=1)
+                return bool(np.percentile(speed, 99) <= bed.rest_speed)
 
-                sim.run_until(relaxing, self._stage_steps_left(bed.relax_time),
-                              check_interval=0.05, progress=self.progress,
-                              label="relaxing bed")  # fmt: skip
-                stages.append({"stage": "relax", "time_s": bed.relax_time})
+            if longest > 0:
+                rested = sim.run_until(at_rest, self._stage_steps_left(longest),
+                                       check_interval=0.05, progress=self.progress,
+                                       label="relaxing bed")  # fmt: skip
+                speed = np.linalg.norm(sim.state.velocity, axis=1)
+                stages.append({"stage": "relax", "time_s": (sim.steps - start) * sim.dt,
+                               "at_rest": bool(rested),
+                               "speed_p99": float(np.percentile(speed, 99))})  # fmt: skip
             self._enter("done")
         assert meta["stage"] == order[-1]
         return self._finish()

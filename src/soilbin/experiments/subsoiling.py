@@ -1,13 +1,15 @@
 """The subsoiling pass: a tool pulled through a prepared bed at a depth, speed and rake angle,
-recorded and measured the way the paper measures it (seed sections 2.4–2.6).
+recorded and measured the way the paper measures it (§2.4–2.6).
 
-The tool (share tip at its origin, travel +x) starts ``run.start_clearance`` before the bed at
-depth ``tool.depth``, moves at ``tool.speed`` and stops once its rear has passed the analysis
-zone; the soil then comes to rest for ``SETTLE_AFTER`` s before the after-state is taken. The
-before-state is taken just before the tool touches the bed, so its velocities are the bed's
-background motion (the paper's threshold rule: the largest background speed). Each particle's
-peak speed during the pass is tracked (by id), and the disturbed-particle count compares it
-with that threshold.
+The pass continues the prepared bed's engine state with the tool added. The tool (share tip at
+its origin, travel +x) starts ``run.start_clearance`` before the bed at depth ``tool.depth``,
+moves at ``tool.speed`` and stops once its rear has passed the analysis zone. Three frames are
+kept: *before*, just before the tool touches the bed (its velocities are the bed's background
+motion, whose largest speed in the zone is the paper's disturbance threshold); *end*, when the
+tool stops (the paper's "immediately after the run": particles faster than the threshold then
+are disturbed, ``analysis.disturbed_by = "end"``); and *after*, ``SETTLE_AFTER`` s later, at
+rest, for the surface, the lattice and the density. Each particle's peak speed between before
+and end is tracked too (``disturbed_by = "peak"``).
 """
 
 from __future__ import annotations
@@ -341,7 +343,8 @@ def simulate_pass(
 
 def _freezing(run) -> Freezing:
     """The far-field freezing of a pass: the tool is watched."""
-    return Freezing((TOOL,), run.freeze_wake_distance, run.freeze_wake_speed)
+    return Freezing((TOOL,), run.freeze_wake_distance, run.freeze_wake_speed,
+                    sleep_speed=run.freeze_sleep_speed, sleep_time=run.freeze_sleep_time)
 
 
 def _track_model_range(sim, record: dict, tool, bed_cfg) -> None:
@@ -496,7 +499,7 @@ def measure_pass(
         before, after, {"tool_x": tool_x, "force": force}, zone, end=end, peak_speed=peak_speed,
         disturbed_by=a.disturbed_by, lattice_depth=scenario.bed.depth,
         threshold=a.gradient_threshold, measured_profile=profile, draft_zone=draft_zone,
-        draft_window=window, draft_band=a.draft_band, draft_min_length=a.draft_min_length,
+        draft_window=window, draft_min_length=a.draft_min_length,
         draft_fallback=(zone.x_min, zone.x_max), speed_threshold=a.speed_threshold,
         layer_edges=layer_edges(scenario), density_box=density_box(scenario),
     )  # fmt: skip

@@ -7,11 +7,13 @@ Layout of a study folder ``DIR``::
     DIR/runs/<run id>/        one folder per run: run.json, metrics.json and what the run wrote
     DIR/runs/<run id>.failed/ the folder of a failed run's last attempt, with error.txt
 
-A bed or run is written into a hidden ``.partial-*`` folder and renamed when complete, so a
+A bed or run is written into a hidden ``.partial-<id>`` folder and renamed when complete, so a
 folder under its final name is always complete. Running the same study into the same folder
 again skips the done runs, recovers runs whose folder is complete but whose result the store
 missed (the study was killed between the two), and runs the rest again, including those left
-``running`` or ``failed`` by an earlier invocation.
+``running`` or ``failed`` by an earlier invocation — an interrupted bed preparation or pass
+continues from the checkpoint it left in its ``.partial-<id>`` folder, so the study ends as an
+uninterrupted one would.
 
 Where the runs execute
 ----------------------
@@ -146,6 +148,7 @@ def run_study(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    threads: int = 1,
 ) -> StudyOutcome:
     """Run every run of *study* that is not done yet, into *out_dir*.
 
@@ -165,6 +168,9 @@ def run_study(
         address of an existing Dask scheduler.
     progress : bool
         Show a progress display of runs done, running and failed (only on a terminal).
+    threads : int
+        Engine threads of each worker of the local cluster (default 1: one per core with as
+        many workers as cores; a paper-size study may rather take one worker of all cores).
 
     Returns
     -------
@@ -192,14 +198,14 @@ def run_study(
         raise InputError("workers", workers, "left out when a scheduler is given")
     if workers is not None and workers < 1:
         raise InputError("workers", workers, "a positive number of worker processes")
+    if threads < 1:
+        raise InputError("threads", threads, "a positive number of engine threads per worker")
     run_function = _as_function(run_function or study.runner, "runner")
     prepare_bed_function = _as_function(prepare_bed_function or study.bed_preparer, "bed_preparer")
     out_dir = Path(out_dir)
     runs_root, beds_root = out_dir / "runs", out_dir / "beds"
     runs_root.mkdir(parents=True, exist_ok=True)
     beds_root.mkdir(parents=True, exist_ok=True)
-    _remove_partials(runs_root)
-    _remove_partials(beds_root)
 
     with ResultsStore(out_dir) as store:
         store.register_study(study)
@@ -234,6 +240,7 @@ def run_study(
                     tracker,
                     workers,
                     scheduler,
+                    threads,
                 )
     return StudyOutcome(
         total=len(study.runs),
@@ -260,14 +267,13 @@ def prepare_bed_task(
     result: dict[str, Any] = {"bed_id": bed_id, "bed_dir": str(final), "started": started}
     if is_complete(final, "bed.json"):
         return {**result, "status": "done", "finished": time.time(), "reused": True}
-    partial = beds_root / f".partial-{bed_id}-{uuid.uuid4().hex[:8]}"
-    partial.mkdir()
+    partial = beds_root / f".partial-{bed_id}"  # kept on failure: a retry resumes in it
+    partial.mkdir(exist_ok=True)
     try:
         prepare_bed_function(copy.deepcopy(parameters), partial)
         (partial / "bed.json").write_text(json.dumps({"id": bed_id, "parameters": parameters}))
         _replace_folder(partial, final)
     except Exception:
-        shutil.rmtree(partial, ignore_errors=True)
         return {
             **result,
             "status": "failed",
@@ -296,8 +302,8 @@ def execute_run_task(
         error = f"bed {bed_result['bed_id']} could not be prepared:\n{bed_result['error']}"
         return {"status": "failed", "started": started, "finished": started, "error": error}
     _announce_start(run_id, started)
-    partial = runs_root / f".partial-{run_id}-{uuid.uuid4().hex[:8]}"
-    partial.mkdir()
+    partial = runs_root / f".partial-{run_id}"  # a retry resumes the run's checkpoint in it
+    partial.mkdir(exist_ok=True)
     try:
         metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
         if not isinstance(metrics, dict):
@@ -317,8 +323,10 @@ def execute_run_task(
         _replace_folder(partial, runs_root / run_id)
     except Exception:
         error = traceback.format_exc()
-        (partial / "error.txt").write_text(error)
-        _replace_folder(partial, runs_root / f"{run_id}.failed")
+        (partial / "error.txt").write_text(error)  # the folder stays, for a retry to resume
+        failed = runs_root / f"{run_id}.failed"
+        failed.mkdir(exist_ok=True)
+        (failed / "error.txt").write_text(error)
         return {"status": "failed", "started": started, "finished": time.time(), "error": error}
     return {"status": "done", "started": started, "finished": finished, "metrics": metrics}
 
@@ -345,11 +353,6 @@ def _replace_folder(source: Path, target: Path) -> None:
     if target.exists():
         shutil.rmtree(target)
     os.replace(source, target)
-
-
-def _remove_partials(root: Path) -> None:
-    for partial in root.glob(".partial-*"):
-        shutil.rmtree(partial, ignore_errors=True)
 
 
 def _read_folder_result(folder: Path) -> dict[str, Any]:
@@ -452,11 +455,12 @@ def _run_on_dask(
     tracker: _Tracker,
     workers: int | None,
     scheduler: str | None,
+    threads: int = 1,
 ) -> None:
     if not runs:
         return
     token = uuid.uuid4().hex[:8]
-    with _dask_client(workers, scheduler) as client:
+    with _dask_client(workers, scheduler, threads) as client:
         started: queue.Queue = queue.Queue()
         client.subscribe_topic(_STARTED_TOPIC, lambda event: started.put(event[1]))
         pending = {}
@@ -530,7 +534,7 @@ def _future_result(future: Any) -> dict[str, Any]:
 
 
 @contextlib.contextmanager
-def _dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+def _dask_client(workers: int | None, scheduler: str | None, threads: int = 1) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -544,7 +548,7 @@ def _dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             processes=True,
             dashboard_address=None,
             silence_logs=logging.ERROR,
-            env=WORKER_ENV,
+            env={**WORKER_ENV, "NUMBA_NUM_THREADS": str(threads)},
         ) as cluster,
         Client(cluster) as client,
     ):

@@ -3,6 +3,9 @@ particles' ``active`` flags live on the device beside their state; freezing and 
 are kernels over the particles and the half list, with the watched geometries' boxes (a few
 numbers, computed on the host as the CPU does) uploaded at each check.
 
+With ``sleep_speed`` set, moving particles away from the watched geometries that stay at rest
+freeze again (:func:`fall_asleep`, per particle, after the wake check, as on the CPU).
+
 The wake check writes other particles' flags from many threads, as the CPU's does from many
 rows; every write sets True, and a particle woken during the check is at rest (frozen
 particles are held at rest), so it wakes nothing further in the same check: the result does not
@@ -39,10 +42,12 @@ def freeze_outside(x, radius, boxes, active, v, w):
 
 
 @cuda.jit
-def wake_inside(x, radius, boxes, active):
-    """Wake the particles reaching into any of the boxes."""
+def wake_inside(x, radius, boxes, active, near):
+    """Mark the particles reaching into any of the boxes (``near``) and wake them."""
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        if not active[i] and _inside(x, radius, boxes, i):
+        inside = _inside(x, radius, boxes, i)
+        near[i] = inside
+        if inside:
             active[i] = True
 
 
@@ -68,3 +73,26 @@ def wake_touched(x, v, radius, start, nbr, active, speed2):
             if s2 > speed2:
                 active[i] = True
                 active[j] = True
+
+
+@cuda.jit
+def fall_asleep(v, w, radius, active, near, resting, speed2, checks):
+    """:func:`soilbin.engine.freezing.fall_asleep`, one particle per thread: a moving particle
+    away from the watched geometries slower than √speed2 (m/s, spin × radius included) for
+    *checks* consecutive checks freezes, at rest."""
+    for i in range(cuda.grid(1), v.shape[0], cuda.gridsize(1)):
+        if not active[i]:
+            continue
+        r = radius[i]
+        s2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
+        s2 += (w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2) * r * r
+        if near[i] or s2 >= speed2:
+            resting[i] = 0
+            continue
+        resting[i] += 1
+        if resting[i] >= checks:
+            resting[i] = 0
+            active[i] = False
+            for k in range(3):
+                v[i, k] = 0.0
+                w[i, k] = 0.0

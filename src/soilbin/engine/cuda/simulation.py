@@ -72,12 +72,12 @@ from soilbin.errors import InputError
 from soilbin.materials import MaterialTable
 
 _STATE_KEYS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
-               "material", "ids", "active")  # fmt: skip
+               "material", "ids", "active", "resting")  # fmt: skip
 _SCRATCH_KEYS = ("force", "torque", "rolling", "x_build")
 _PARTICLE_KEYS = _STATE_KEYS + _SCRATCH_KEYS
 _GEOMETRY_TABLES = ("k1_per_radius", "inv_e2", "kt_factor", "damping", "mu_s", "mu_r",
                     "cohesion", "g_star")  # fmt: skip
-_DTYPES = {"material": np.int32, "ids": np.int64, "active": np.bool_}
+_DTYPES = {"material": np.int32, "ids": np.int64, "active": np.bool_, "resting": np.int32}
 
 
 class HostView:
@@ -273,6 +273,7 @@ class CudaSimulation:
         for k, v in particles.arrays().items():
             self._put(k, v)
         self._put("active", np.ones(n, np.bool_))
+        self._put("resting", np.zeros(n, np.int32))  # consecutive freezing checks at rest
         self._zero_scratch(n)
         if source is None:
             self.geometry.resize(n)
@@ -548,6 +549,7 @@ class CudaSimulation:
         d = self.d
         launch(_freezing.freeze_outside, self.n, d["position"], d["radius"], self._boxes(),
                d["active"], d["velocity"], d["angular_velocity"])  # fmt: skip
+        launch(fill, self.n, d["resting"], 0)
         self._changed()
         return before - self.active_count
 
@@ -571,13 +573,21 @@ class CudaSimulation:
         return cuda.to_device(host if len(host) else np.zeros((0, 6)))
 
     def _wake(self) -> None:
-        d, nl = self.d, self.neighbors
+        """The CPU's wake check (and, with ``sleep_speed``, the check that freezes soil come to
+        rest again), as kernels."""
+        d, nl, settings = self.d, self.neighbors, self.freezing
         n = self.n
         if not n:
             return
-        launch(_freezing.wake_inside, n, d["position"], d["radius"], self._boxes(), d["active"])
+        near = self.pool.get("freezing.near", n, np.bool_)
+        launch(_freezing.wake_inside, n, d["position"], d["radius"], self._boxes(), d["active"],
+               near)  # fmt: skip
         launch(_freezing.wake_touched, n, d["position"], d["velocity"], d["radius"], nl.start,
-               nl.nbr, d["active"], self.freezing.wake_speed**2)  # fmt: skip
+               nl.nbr, d["active"], settings.wake_speed**2)  # fmt: skip
+        if settings.sleep_speed is not None:
+            checks = max(1, round(settings.sleep_time / (settings.check_interval * self.dt)))
+            launch(_freezing.fall_asleep, n, d["velocity"], d["angular_velocity"], d["radius"],
+                   d["active"], near, d["resting"], settings.sleep_speed**2, checks)  # fmt: skip
         self._changed()
 
     def add_recorder(self, callback: Callable, interval: float) -> None:
@@ -652,8 +662,9 @@ class CudaSimulation:
         given one, and then a list built with another skin is rebuilt at once (its history
         carried). The arrays given are copied to the device, never changed."""
         for k in _PARTICLE_KEYS:
-            if k == "active" and k not in arrays:
-                self._put(k, np.ones(len(arrays["radius"]), np.bool_))
+            if k in ("active", "resting") and k not in arrays:
+                fresh = np.ones if k == "active" else np.zeros
+                self._put(k, fresh(len(arrays["radius"]), _DTYPES[k]))
                 continue
             self._put(k, arrays[k])
         n = self.n
