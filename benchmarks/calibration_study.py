@@ -8,7 +8,8 @@ Each result is one JSON file in ``OUT/<test>/<variant>.json`` (a second call ski
 done). Tests: ``repose`` (examples/calibration/repose_paper.toml, 8 mm), ``packing`` (the
 packing test at the bin's 8 mm size, 0.2 × 0.2 m, tall fill 0.9 m trimmed to 0.25 m), ``pass``
 (the demo's bed and the bioinspired pass, draft per 0.1 m of travel). The table of
-benchmarks/CALIBRATION.md is made from these files with ``--table``.
+benchmarks/CALIBRATION.md is made from these files with ``--table``. Every variant is relative
+to ``STUDY_BASE`` (type A rolling friction, the default when the study was made).
 """
 
 from __future__ import annotations
@@ -102,6 +103,29 @@ VARIANTS = {
         "soil": {"friction_limit": "net", "rolling_model": "C", "cohesion_version": "V2-half"},
         "test": {"fill_solid_fraction": 0.2},
     },
+    "loose-net-C-half-dashpot": {
+        "soil": {"friction_limit": "net", "rolling_model": "C", "cohesion_version": "V2-half",
+                 "normal_dashpot": True},
+        "test": {"fill_mode": "loose"},
+    },
+    "net-C-half-dashpot": {
+        "soil": {"friction_limit": "net", "rolling_model": "C", "cohesion_version": "V2-half",
+                 "normal_dashpot": True},
+    },
+    "C-damped": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}},
+    "loose-C-damped": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "test": {"fill_mode": "loose"}
+    },
+    "loose-C-half-damped": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-half"},
+        "test": {"fill_mode": "loose"},
+    },
+    "C-damped-deep": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3},
+        "bed": {"depth": 0.2, "fill_height": 0.72},
+    },
+    "C-damped-wide": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"width": 0.8}},
+    "C-damped-long": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"length": 1.6}},
     "loose-C-half": {
         "soil": {"rolling_model": "C", "cohesion_version": "V2-half"},
         "test": {"fill_mode": "loose"},
@@ -109,8 +133,14 @@ VARIANTS = {
 }
 
 
+#: The contact model every variant starts from: the study was made when type A, an undamped
+#: type C and the trimmed pile fill were the defaults (``base``); the variants name what they
+#: change (``C-damped``: today's default contact model).
+STUDY_BASE = {"rolling_model": "A", "rolling_damping": 0.0}
+
+
 def _soil(overrides: dict) -> dict:
-    return dict(overrides.get("soil", {}))
+    return {**STUDY_BASE, **overrides.get("soil", {})}
 
 
 def run_repose(variant: dict) -> dict:
@@ -118,7 +148,7 @@ def run_repose(variant: dict) -> dict:
 
     data = tomllib.loads((ROOT / "examples/calibration/repose_paper.toml").read_text())
     data["soil"].update(_soil(variant))
-    data["test"].update(variant.get("test", {}))
+    data["test"].update({"fill_mode": "trimmed", **variant.get("test", {})})
     scenario = parse_model(ReposeScenario, data)
     _, result = run_lifting_cylinder(scenario.test, scenario.soil, threads=1, progress=False)
     values, _ = result.metrics()
@@ -193,32 +223,42 @@ def _one(test: str, name: str, out: Path) -> str:
 
 
 def table(out: Path) -> str:
-    """A markdown table of every result found under *out*."""
-    lines = []
-    for test in ("repose", "packing", "pass"):
-        folder = out / test
-        if not folder.is_dir():
-            continue
-        for path in sorted(folder.glob("*.json")):
-            r = json.loads(path.read_text())
-            if "error" in r:
-                lines.append(f"| {test} | {path.stem} | error: {r['error'][:80]} |")
-                continue
-            if test == "repose":
-                cell = (f"pile {1e3 * r['pile_height']:.1f} mm (rim +"
-                        f"{1e3 * r['pile_height_above_cap_rim']:.1f}), column "
-                        f"{1e3 * r['column_height']:.0f} mm, cone {r['cone_formed']}, "
-                        f"R² {r['profile_fit_r2']:.2f}")  # fmt: skip
-            elif test == "packing":
-                cell = (f"{r['bulk_density']:.0f} kg/m³, φ {r['solid_fraction']:.3f}, "
-                        f"Z {r['coordination_number']:.2f}, δ/R {r['mean_overlap_ratio']:.3f}")
+    """A markdown table, one row per variant, of every result found under *out*."""
+
+    def load(test: str, variant: str) -> dict | None:
+        path = out / test / f"{variant}.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def repose(r: dict) -> str:
+        standing = r["pile_height"] >= 0.8 * r["column_height"]
+        shape = "cone" if r["cone_formed"] else ("column stands" if standing else "dome")
+        return f"{1e3 * r['pile_height']:.1f} ({shape}, R² {r['profile_fit_r2']:.2f})"
+
+    def packing(r: dict) -> str:
+        return f"{r['bulk_density']:.0f} (Z {r['coordination_number']:.1f})"
+
+    def draft(r: dict) -> str:
+        m = r["metrics"]
+        trace = " ".join(f"{v[0]:.0f}" for v in r["draft_by_travel"].values())
+        return (f"{m['draft_trend_N_per_m']:.0f} N/m; {trace}; "
+                f"bed {r['bed']['packing']['bulk_density']:.0f}")  # fmt: skip
+
+    cells = {"repose": repose, "packing": packing, "pass": draft}
+    lines = ["| variant | pile (mm, shape) | packing (kg/m³) | draft trend; per 0.1 m (N); "
+             "bed (kg/m³) | wall (s) |", "| --- | --- | --- | --- | --- |"]  # fmt: skip
+    for variant in VARIANTS:
+        row, walls = [], []
+        for test, cell in cells.items():
+            r = load(test, variant)
+            if r is None:
+                row.append("")
+            elif "error" in r:
+                row.append("refused: " + r["error"].split(":")[1].strip()[:40])
             else:
-                m = r["metrics"]
-                trace = " ".join(f"{v[0]:.0f}" for v in r["draft_by_travel"].values())
-                cell = (f"draft {m['draft_force']:.0f} ± {m['draft_force_sd']:.0f} N, trend "
-                        f"{m['draft_trend_N_per_m']:.0f} N/m, steady {m['steady_state_found']}"
-                        f"; per 0.1 m: {trace}; bed {r['bed']['packing']['bulk_density']:.0f}")
-            lines.append(f"| {test} | {path.stem} | {cell} | {r['wall_time_s']:.0f} |")
+                row.append(cell(r))
+                walls.append(f"{r['wall_time_s']:.0f}")
+        if any(row):
+            lines.append(f"| {variant} | " + " | ".join(row) + f" | {' / '.join(walls)} |")
     return "\n".join(lines)
 
 

@@ -33,7 +33,7 @@ from soilbin.studies.spec import expand_study
 # the demo's bin (examples/demo.toml): quick to check, every check exercised
 DEMO = {
     "bed": {"length": 1.0, "width": 0.4, "depth": 0.15, "particle_diameter": 0.012,
-            "protocol": "surcharge", "surcharge_fill_height": 0.34},
+            "protocol": "surcharge", "surcharge_fill_height": 0.42},
     "tool": {"depth": 0.12},
     "run": {"start_clearance": 0.03},
     "analysis": {"zone_length": 0.3},
@@ -73,8 +73,8 @@ def mesh_tool(path, **tool):
 # ----------------------------------------------------------------------------- a valid job
 def test_a_valid_scenario_passes_with_an_estimate_from_the_benchmarks():
     e = check_scenario(scenario())
-    assert e.particles_filled == 41215  # benchmarks/RESULTS.md: the demo bed's fill
-    assert 0.9 * 39874 < e.particles_kept < 1.1 * 39874  # kept there
+    assert e.particles_filled == 51287  # benchmarks/RESULTS.md: the demo bed's fill
+    assert 0.9 * 45206 < e.particles_kept < 1.1 * 45206  # kept there (type C default)
     assert 60 < e.wall_time_s < e.wall_time_max_s  # the demo measured 2–3 min with two passes
     assert 2**27 < e.peak_memory_bytes < 2**30
     assert "particle-steps" in e.line() and "benchmarks/RESULTS.md" in e.line()
@@ -84,7 +84,7 @@ def test_the_tall_fill_count_is_the_benchmarks_own():
     e = check_bed(BedConfig(length=1.0, width=0.4, depth=0.15, particle_diameter=0.012,
                             fill_height=0.54))  # fmt: skip
     assert e.particles_filled == 66393  # benchmarks/RESULTS.md, bed protocols table
-    assert 1.5 < e.particles_filled / e.particles_kept < 1.8
+    assert 1.3 < e.particles_filled / e.particles_kept < 1.8  # type C: 66 393 / 45 943 measured
 
 
 def test_a_mesh_tool_in_millimetres_passes(tmp_path):
@@ -234,7 +234,7 @@ def test_a_tool_depth_at_the_surface_or_the_floor_is_refused(depth, words):
 
 
 def test_a_tool_that_does_not_reach_above_the_surface_is_refused():
-    deep = scenario(bed={"depth": 0.5, "surcharge_fill_height": 1.0}, tool={"depth": 0.4})
+    deep = scenario(bed={"depth": 0.5, "surcharge_fill_height": 1.3}, tool={"depth": 0.4})
     error = refused(check_scenario, deep)
     assert error.field == "tool.depth" and "above the surface" in error.allowed
 
@@ -329,7 +329,7 @@ def test_a_comparison_checks_every_tool():
 
 
 def test_bed_prepare_checks_the_bed_alone():
-    assert check_bed(scenario().bed).particles_filled == 41215
+    assert check_bed(scenario().bed).particles_filled == 51287
     assert refused(check_bed, BedConfig(length=0.03)).field == "bed.particle_diameter"
 
 

@@ -9,7 +9,7 @@ from soilbin.config import dump_toml
 
 SCENARIO = {
     "bed": {"length": 1.0, "width": 0.4, "depth": 0.15, "particle_diameter": 0.012,
-            "protocol": "surcharge", "surcharge_fill_height": 0.34},
+            "protocol": "surcharge", "surcharge_fill_height": 0.42},
     "tool": {"depth": 0.12},
     "run": {"start_clearance": 0.03},
     "analysis": {"zone_length": 0.3},

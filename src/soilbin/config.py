@@ -45,7 +45,11 @@ class SoilConfig(_Model):
         "V2", description="cohesion contact area (soilbin.engine.laws.cohesion)"
     )
     rolling_model: Literal["A", "C"] = Field(
-        "A", description="rolling friction: A (EDEM's constant torque) or C (elastic–plastic)"
+        "C", description="rolling friction: C (elastic–plastic spring, the default: see "
+        "docs/contact_models.md, Calibration evidence) or A (EDEM's constant torque)",
+    )  # fmt: skip
+    rolling_damping: float = Field(
+        0.3, ge=0, description="type C: damping ratio of the rolling dashpot (Ai et al. 2011)"
     )
     rolling_limiter: bool = Field(
         True, description="type A: the rolling torque never reverses ω within a step; false: "
@@ -71,6 +75,7 @@ class SoilConfig(_Model):
             rolling_model=self.rolling_model,
             tangential_model=self.tangential_model,
             rolling_limiter=self.rolling_limiter,
+            rolling_damping=self.rolling_damping,
         )
 
     def material_table(self) -> MaterialTable:
@@ -91,6 +96,11 @@ class SoilConfig(_Model):
                 ),
             },
         )  # fmt: skip
+
+
+#: The direct protocol's fill height over the bed depth: a random fill at solid fraction 0.3
+#: settles to about 0.41 of its height with type C rolling friction (0.55 with type A).
+DIRECT_FILL_RATIO = 3.2
 
 
 class FillConfig(_Model):
@@ -119,10 +129,27 @@ class FillConfig(_Model):
     rest_speed: float = Field(
         0.005, gt=0, description="m/s: the bed is at rest once 99 % of its particles are slower"
     )
+    relax_drag: float = Field(
+        20.0, ge=0, description="1/s: background drag while the trimmed bed relaxes (0: none); "
+        "it only hastens the rest, the resting packing is the same",
+    )  # fmt: skip
     fill_solid_fraction: float = Field(
         0.3, gt=0, le=0.37, description="of the random fill (random addition jams near 0.38)"
     )
     seed: int = 1
+
+    @property
+    def fill_top(self) -> float:
+        """Height of the random fill above the container floor, m: ``fill_height``,
+        ``surcharge_fill_height`` or, for ``direct``, ``DIRECT_FILL_RATIO`` × ``depth``."""
+        return {"tall-fill": self.fill_height, "surcharge": self.surcharge_fill_height,
+                "direct": DIRECT_FILL_RATIO * self.depth}[self.protocol]  # fmt: skip
+
+    @property
+    def fill_top_field(self) -> str:
+        """The setting that sets :attr:`fill_top` (for messages)."""
+        return {"tall-fill": "fill_height", "surcharge": "surcharge_fill_height",
+                "direct": "depth"}[self.protocol]  # fmt: skip
 
 
 class BedConfig(FillConfig):

@@ -156,6 +156,38 @@ def test_type_c_rolling_spring_decelerates_at_its_cap_and_holds_the_sphere(table
     assert abs(sim.particles.velocity[0, 0]) < 0.01 * v0
 
 
+@pytest.mark.parametrize("eta", [0.0, 0.1])
+def test_type_c_rocking_on_a_frictionless_floor_is_a_damped_oscillator(table_factory, eta):
+    """A sphere resting on a frictionless floor, given a small spin: only the rolling spring
+    and dashpot act, so ω_y follows I ω'' = −k_r ω − C_r ω' with I = 0.4 m R² about the
+    centre, C_r = 2 η √(1.4 m R² k_r): period 2π / (ω_n √(1 − ζ²)), ω_n = √(k_r / I), and the
+    peaks of one sign fall by exp(−2π ζ / √(1 − ζ²)) per period, ζ = η √(1.4 / 0.4)."""
+    mu_r = 0.2
+    table = table_factory(e_wall=0.5, mu_wall=0.0, mu_r_wall=mu_r, k_wall=0.0)
+    p = Particles.from_spheres([[0.0, 0, R * 0.999]], R, 2000.0)
+    floor = Plane("floor", 1, point=(0, 0, 0), normal=(0, 0, 1))
+    sim = Simulation(p, table, [floor], threads=1,
+                     options=ContactOptions(rolling_damping=eta))  # fmt: skip
+    sim.run(0.05, progress=False)  # the contact settles under gravity, no spin
+    m = sim.particles.mass[0]
+    k_r = 2.25 * table.pair_arrays()["k1_per_radius"][0, 1] * R * mu_r**2 * R**2
+    inertia = 0.4 * m * R**2
+    cap = mu_r * R * m * 9.81
+    w0 = 0.2 * cap / np.sqrt(k_r * inertia)  # the spring reaches a fifth of its cap
+    sim.particles.angular_velocity[0] = [0.0, w0, 0.0]  # a view of the engine's array
+    trace = []
+    for _ in range(4000):
+        sim.step()
+        trace.append(sim.particles.angular_velocity[0, 1])
+    w = np.array(trace)
+    peaks = [k for k in range(1, len(w) - 1) if w[k - 1] < w[k] >= w[k + 1] and w[k] > 0]
+    zeta = eta * np.sqrt(1.4 / 0.4)
+    period = 2 * np.pi / (np.sqrt(k_r / inertia) * np.sqrt(1 - zeta**2))
+    assert np.diff(peaks).mean() * sim.dt == pytest.approx(period, rel=0.02)
+    decay = w[peaks[2]] / w[peaks[1]]
+    assert decay == pytest.approx(np.exp(-2 * np.pi * zeta / np.sqrt(1 - zeta**2)), rel=0.03)
+
+
 def test_type_c_rolling_torque_is_history_that_flips_with_its_pair():
     sim = Simulation(Particles.from_spheres([[0.0, 0, 0]], R, 2000.0), paper_loam(),
                      options=ContactOptions(rolling_model="C"), threads=1)  # fmt: skip
@@ -184,7 +216,8 @@ def test_type_a_without_its_limiter_rolls_the_same_then_cannot_hold_still(table_
     overshoots ω = 0 each step, and the sphere keeps spinning to and fro in place)."""
     mu_r = 0.1
     table = table_factory(e_wall=0.5, mu_wall=0.9, mu_r_wall=mu_r, k_wall=0.0)
-    options = {"limited": ContactOptions(), "plain": ContactOptions(rolling_limiter=False)}
+    options = {"limited": ContactOptions(rolling_model="A"),
+               "plain": ContactOptions(rolling_model="A", rolling_limiter=False)}
     spins = {}
     for name, opts in options.items():
         p = Particles.from_spheres([[0.0, 0, R]], R, 2000.0, velocity=[[0.5, 0, 0]])

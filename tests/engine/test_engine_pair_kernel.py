@@ -5,7 +5,11 @@ import pytest
 
 from soilbin.engine.contacts import pair_forces
 from soilbin.engine.laws.contact import soil_contact
-from soilbin.engine.laws.rolling import rolling_spring_torque
+from soilbin.engine.laws.rolling import (
+    rolling_damping_torque,
+    rolling_inertia,
+    rolling_spring_torque,
+)
 from soilbin.engine.neighbors import NeighborList
 from soilbin.engine.options import ContactOptions
 from soilbin.materials import Interaction, Material, MaterialTable
@@ -66,9 +70,13 @@ def _scalar_forces(p, nl, tables, dt, options):
             mu_r = tables["mu_r"][a, b]
             if options.rolling_spring:
                 kr = 2.25 * tables["k1_per_radius"][a, b] * r_star * mu_r**2 * r_star**2
+                limit = mu_r * r_star * flim
                 moment = np.array(rolling_spring_torque(*nl.spring[e, 3:], *nrm, *(w[i] - w[j]),
-                                                        dt, kr, mu_r * r_star * flim))  # fmt: skip
+                                                        dt, kr, limit))  # fmt: skip
                 xi_new[e, 3:] = moment
+                inertia = 1 / (1 / rolling_inertia(m[i], r[i]) + 1 / rolling_inertia(m[j], r[j]))
+                moment = moment + rolling_damping_torque(*moment, *nrm, *(w[i] - w[j]), kr,
+                                                         inertia, options.rolling_damping, limit)
                 torque[i] += moment
                 torque[j] -= moment
             else:
@@ -80,7 +88,8 @@ def _scalar_forces(p, nl, tables, dt, options):
 @pytest.mark.parametrize("materials", ["one", "two"])
 @pytest.mark.parametrize(
     "options",
-    [ContactOptions(), ContactOptions("V1", True, True), ContactOptions(rolling_model="C"),
+    [ContactOptions(rolling_model="A"), ContactOptions("V1", True, True, "A"), ContactOptions(),
+     ContactOptions(rolling_damping=0.0),
      ContactOptions("V2-elastic", tangential_model="mindlin"), ContactOptions("V2-half")],
 )
 @pytest.mark.parametrize("frozen", [0.0, 0.6])

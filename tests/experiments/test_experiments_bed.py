@@ -36,7 +36,8 @@ def test_prepared_bed_lies_below_the_surface_and_is_settled(direct_bed):
     assert 0.45 < report["packing"]["solid_fraction"] < 0.7
     assert report["packing"]["coordination_number"] > 3.0
     relax = next(s for s in report["stages"] if s["stage"] == "relax")
-    assert cfg.relax_time - 1e-9 <= relax["time_s"] <= cfg.relax_max_time + 1e-9
+    step = 1e-3  # s: the stage ends on a whole step
+    assert cfg.relax_time - step <= relax["time_s"] <= cfg.relax_max_time + step
     assert relax["at_rest"] == (relax["speed_p99"] <= cfg.rest_speed)
 
 
@@ -89,7 +90,7 @@ def test_a_bed_file_without_history_is_refused_with_the_command_to_rebuild_it(tm
 
 def test_surcharge_compacts_the_bed_more_than_no_surcharge(direct_bed):
     _, loose = direct_bed
-    cfg = BedConfig(protocol="surcharge", surcharge_fill_height=0.15, surcharge_stress=6000.0,
+    cfg = BedConfig(protocol="surcharge", surcharge_fill_height=0.18, surcharge_stress=6000.0,
                     **SMALL)  # fmt: skip
     pressed = prepare_bed(cfg, threads=1, progress=False).report
     stage = next(s for s in pressed["stages"] if s["stage"] == "surcharge")
@@ -98,14 +99,14 @@ def test_surcharge_compacts_the_bed_more_than_no_surcharge(direct_bed):
 
 
 def test_an_interrupted_preparation_continues_to_the_same_bed(tmp_path):
-    cfg = BedConfig(protocol="surcharge", surcharge_fill_height=0.15, surcharge_stress=6000.0,
+    cfg = BedConfig(protocol="surcharge", surcharge_fill_height=0.18, surcharge_stress=6000.0,
                     **SMALL)  # fmt: skip
     whole = prepare_bed(cfg, threads=1, progress=False)
     calls = {"n": 0}
 
     def interrupt(history):
         calls["n"] += 1
-        if calls["n"] == 12:  # in the settling, after a few checkpoints
+        if calls["n"] == 4:  # in the settling, after a few checkpoints
             raise KeyboardInterrupt
 
     from soilbin.experiments import bed as bed_module

@@ -23,14 +23,18 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
-from soilbin.engine.laws.rolling import rolling_spring_torque
+from soilbin.engine.laws.rolling import (
+    rolling_damping_torque,
+    rolling_inertia,
+    rolling_spring_torque,
+)
 from soilbin.engine.options import FASTMATH
 
 BLOCK = 256  # contacts staged per law evaluation
 ROW = BLOCK + 8  # row stride of the staging buffer, padded so rows do not share cache sets
 N_IN = 31  # staged rows: 0–2 x_j − x_i, 3–6 R_i R_j m_i m_j, 7–9 v_i − v_j, 10–15 ω_i ω_j,
 # 16–19 δ0 ξ, 20–27 k1/R, 1/e², k_t factor, damping, μ_s, μ_r, cohesion, G*, 28–30 type C M
-N_OUT = 16  # result rows: F on i, n × F_t, a_i, a_j, μ_r F (type A), δ0, ξ, M (type C)
+N_OUT = 19  # result rows: F on i, n × F_t, a_i, a_j, μ_r F (type A), δ0, ξ, M, M_d (type C)
 OUT = N_IN * ROW
 LANES = 32  # partial blocks are padded to a multiple of this many contacts
 PAIR_PARAMETERS = ("k1_per_radius", "inv_e2", "kt_factor", "damping", "mu_s", "mu_r", "cohesion",
@@ -92,22 +96,30 @@ def _law_block(nb, S, dt, coh_version, dashpot, use_net, mindlin):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _rolling_block(nb, S, dt):
-    # type C: the rolling spring of each staged contact, from the law's μ_r F (then zeroed,
-    # as no type A torque is left); a loop of its own, so that both loops vectorise
+def _rolling_block(nb, S, dt, eta):
+    # type C: the rolling spring and dashpot of each staged contact, from the law's μ_r F (then
+    # zeroed, as no type A torque is left); a loop of its own, so that both loops vectorise
     for b in range(nb):
-        _, _, nx, ny, nz, _, r_star = _staged_pair(S, b)
+        ri, rj, nx, ny, nz, _, r_star = _staged_pair(S, b)
         mu_r = S[25 * ROW + b]
         kr = 2.25 * S[20 * ROW + b] * r_star * mu_r * mu_r * r_star * r_star
-        mx, my, mz = rolling_spring_torque(
-            S[28 * ROW + b], S[29 * ROW + b], S[30 * ROW + b], nx, ny, nz,
-            S[10 * ROW + b] - S[13 * ROW + b], S[11 * ROW + b] - S[14 * ROW + b],
-            S[12 * ROW + b] - S[15 * ROW + b], dt, kr, S[OUT + 8 * ROW + b] * r_star,
-        )  # fmt: skip
+        limit = S[OUT + 8 * ROW + b] * r_star
+        wrx = S[10 * ROW + b] - S[13 * ROW + b]
+        wry = S[11 * ROW + b] - S[14 * ROW + b]
+        wrz = S[12 * ROW + b] - S[15 * ROW + b]
+        mx, my, mz = rolling_spring_torque(S[28 * ROW + b], S[29 * ROW + b], S[30 * ROW + b],
+                                           nx, ny, nz, wrx, wry, wrz, dt, kr, limit)  # fmt: skip
+        ii = rolling_inertia(S[5 * ROW + b], ri)
+        ij = rolling_inertia(S[6 * ROW + b], rj)
+        dx, dy, dz = rolling_damping_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz, kr,
+                                            ii * ij / (ii + ij), eta, limit)  # fmt: skip
         S[OUT + 8 * ROW + b] = 0.0
         S[OUT + 13 * ROW + b] = mx
         S[OUT + 14 * ROW + b] = my
         S[OUT + 15 * ROW + b] = mz
+        S[OUT + 16 * ROW + b] = dx
+        S[OUT + 17 * ROW + b] = dy
+        S[OUT + 18 * ROW + b] = dz
 
 
 @njit(cache=True)
@@ -228,13 +240,16 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
         mr = S[OUT + 8 * ROW + b]
         mroll[i] += mr * ai
         mroll[j] += mr * aj
-        if rolling_spring:  # the rolling torque M on i, −M on j, and M is history
+        if rolling_spring:  # the rolling torque M + M_d on i, the opposite on j; M is history
             mx = S[OUT + 13 * ROW + b]
             my = S[OUT + 14 * ROW + b]
             mz = S[OUT + 15 * ROW + b]
             hxi[k, 3] = mx
             hxi[k, 4] = my
             hxi[k, 5] = mz
+            mx += S[OUT + 16 * ROW + b]
+            my += S[OUT + 17 * ROW + b]
+            mz += S[OUT + 18 * ROW + b]
             torque[i, 0] += mx
             torque[i, 1] += my
             torque[i, 2] += mz
@@ -247,7 +262,7 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
 def _pair_phase(
     phase, chunk, x, v, w, radius, mass, material, start, owner, nbr, hd0, hxi, force, torque,
     mroll, parameters, n_mat, uniform, dt, coh_version, dashpot, use_net, rolling_spring,
-    mindlin, active, row_live,
+    mindlin, active, row_live, rolling_damping,
 ):  # fmt: skip
     n = x.shape[0]
     nchunks = (n + chunk - 1) // chunk
@@ -272,7 +287,7 @@ def _pair_phase(
             lanes = _pad(nb, S)
             _law_block(lanes, S, dt, coh_version, dashpot, use_net, mindlin)
             if rolling_spring:
-                _rolling_block(lanes, S, dt)
+                _rolling_block(lanes, S, dt, rolling_damping)
             _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring)
             total += nb
         found[t] = total
@@ -340,6 +355,7 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads, row_live=None) -> 
         parameters, n_mat, uniform, dt, options.cohesion_code, options.normal_dashpot,
         options.limits_use_net_force, options.rolling_spring, options.tangential_mindlin,
         p["active"], np.ones(n, np.bool_) if row_live is None else row_live,
+        options.rolling_damping,
     )  # fmt: skip
     contacts = _pair_phase(0, chunk, *args)
     if chunk < n:

@@ -278,7 +278,7 @@ class GeometryContacts:
                 tables["inv_e2"], tables["kt_factor"], tables["damping"], tables["mu_s"],
                 tables["mu_r"], tables["cohesion"], tables["g_star"], dt, options.cohesion_code,
                 options.normal_dashpot, options.limits_use_net_force, options.rolling_spring,
-                options.tangential_mindlin,
+                options.tangential_mindlin, options.rolling_damping,
             )  # fmt: skip
             if not skipped:
                 break

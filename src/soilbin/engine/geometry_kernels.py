@@ -26,7 +26,11 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
-from soilbin.engine.laws.rolling import rolling_spring_torque
+from soilbin.engine.laws.rolling import (
+    rolling_damping_torque,
+    rolling_inertia,
+    rolling_spring_torque,
+)
 from soilbin.engine.options import FASTMATH
 
 KEY_PLANE = 0
@@ -208,7 +212,7 @@ def geometry_forces(
     tri, tri_normal, tri_geom, tri_start, tri_items,
     geom_mat, geom_vel, geom_omega, geom_center,
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star, dt, coh_version, dashpot, use_net,
-    rolling_spring, mindlin,
+    rolling_spring, mindlin, rolling_damping,
 ):  # fmt: skip
     """Add particle–geometry forces of the near particles at positions *todo* in ``near``.
 
@@ -379,20 +383,25 @@ def geometry_forces(
                 tgz = -(ox * fy - oy * fx)
                 if rolling_spring:  # type C: R_r = R_i against geometry
                     kr = 2.25 * k1r[a_, b_] * ri * mu_r[a_, b_] ** 2 * ri * ri
-                    rmx, rmy, rmz = rolling_spring_torque(
-                        rmx, rmy, rmz, nx, ny, nz, w[i, 0] - geom_omega[g, 0],
-                        w[i, 1] - geom_omega[g, 1], w[i, 2] - geom_omega[g, 2], dt, kr,
-                        mu_r[a_, b_] * ri * flim,
-                    )  # fmt: skip
+                    limit = mu_r[a_, b_] * ri * flim
+                    wrx = w[i, 0] - geom_omega[g, 0]
+                    wry = w[i, 1] - geom_omega[g, 1]
+                    wrz = w[i, 2] - geom_omega[g, 2]
+                    rmx, rmy, rmz = rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry,
+                                                          wrz, dt, kr, limit)  # fmt: skip
                     nxi[kept, 3] = rmx
                     nxi[kept, 4] = rmy
                     nxi[kept, 5] = rmz
-                    torque[i, 0] += rmx
-                    torque[i, 1] += rmy
-                    torque[i, 2] += rmz
-                    tgx -= rmx
-                    tgy -= rmy
-                    tgz -= rmz
+                    dmx, dmy, dmz = rolling_damping_torque(
+                        rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr,
+                        rolling_inertia(mass[i], ri), rolling_damping, limit,
+                    )  # fmt: skip
+                    torque[i, 0] += rmx + dmx
+                    torque[i, 1] += rmy + dmy
+                    torque[i, 2] += rmz + dmz
+                    tgx -= rmx + dmx
+                    tgy -= rmy + dmy
+                    tgz -= rmz + dmz
                 else:
                     mroll[i] += mu_r[a_, b_] * flim * arm
                 contrib[idx, kept, 0] = -fx

@@ -317,10 +317,13 @@ class NeighborList:
                 "run.neighbor_capacity", most,
             )  # fmt: skip
         if most >= self._slots.shape[1]:  # rare: widen the search rows and search again
-            # (one spare column: the branch-free append writes each candidate at index count)
+            # (one spare column: the branch-free append writes each candidate at index count;
+            # a quarter more, so that a bed compacting ahead of a tool is not searched again at
+            # every new neighbour)
+            width = most + 1 + most // 4
             log.info("neighbour search rows widened to %d (a particle has %d neighbours j > i "
-                     "within R_i + R_j + skin)", most + 1, most)  # fmt: skip
-            self._slots = np.empty((self._slots.shape[0], most + 1), np.int32)
+                     "within R_i + R_j + skin)", width, most)  # fmt: skip
+            self._slots = np.empty((self._slots.shape[0], width), np.int32)
             _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
         start = np.zeros(n + 1, np.int64)
         np.cumsum(count, out=start[1:])

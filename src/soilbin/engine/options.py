@@ -31,14 +31,19 @@ class ContactOptions:
         Coulomb and rolling limits from the net normal force after cohesion (True) or from the
         repulsive part (False, default).
     rolling_model : {"A", "C"}
-        Rolling friction: "A" (default; EDEM's constant directional torque, which the paper
-        used) or "C" (the elastic–plastic spring of Ai et al. 2011, k_r = 2.25 K1 μ_r² R_r²,
-        |M| ≤ μ_r R_r F_n, R_r = R*; its torque is contact history); docs/contact_models.md,
-        "Rolling friction".
+        Rolling friction: "C" (default; the elastic–plastic spring of Ai et al. 2011,
+        k_r = 2.25 K1 μ_r² R_r², |M| ≤ μ_r R_r F_n, R_r = R*; its torque is contact history)
+        or "A" (EDEM's constant directional torque, which the paper used, and under which a
+        cohesive lifting-cylinder column stands and the draft climbs without levelling);
+        docs/contact_models.md, "Rolling friction" and "Calibration evidence".
     rolling_limiter : bool
         Type A only: never let the rolling torque reverse ω within a step (default True: a
         static rolling resistance, no chatter). False applies EDEM's standard torque −τ ω̂ as
         it is, which chatters around ω = 0 and lets a particle under a smaller torque creep.
+    rolling_damping : float
+        Type C only: the viscous term's damping ratio η_r (default 0.3, Ai et al. 2011's value;
+        C_r = 2 η_r √(I_r k_r), applied while the spring is below its cap). Without it (0) a
+        contact's rolling spring rocks undamped and a bed never comes to rest.
     tangential_model : {"linear", "mindlin"}
         Tangential spring stiffness: "linear" (default; stiffness factor × K1) or "mindlin"
         (8 G* √(R* δ) from the shear moduli and Poisson ratios, as Hertz–Mindlin), each with a
@@ -48,18 +53,23 @@ class ContactOptions:
     --------
     >>> ContactOptions().cohesion_code
     2
-    >>> ContactOptions(rolling_model="C").history_width
+    >>> ContactOptions().history_width
     6
+    >>> ContactOptions(rolling_model="A").history_width
+    3
     """
 
     cohesion_version: str = "V2"
     normal_dashpot: bool = False
     limits_use_net_force: bool = False
-    rolling_model: str = "A"
+    rolling_model: str = "C"
     tangential_model: str = "linear"
     rolling_limiter: bool = True
+    rolling_damping: float = 0.3
 
     def __post_init__(self):
+        if not self.rolling_damping >= 0.0:
+            raise InputError("rolling_damping", self.rolling_damping, "a damping ratio >= 0")
         if self.cohesion_version not in COHESION_CODES:
             raise InputError("cohesion_version", self.cohesion_version,
                              f"one of {sorted(COHESION_CODES)}")  # fmt: skip

@@ -10,10 +10,17 @@ protocols:
 - ``surcharge`` — the cheap equivalent: fill ``surcharge_fill_height``, settle, press a plate on
   the top with ``surcharge_stress`` (the missing overburden, ≈ ρ_b g Δh), hold until settled,
   lift it off, trim, relax;
-- ``direct`` — fill 2.5 × the depth (a random fill at solid fraction 0.3 settles to about
-  0.55 of its height), settle, trim, relax: the loosest bed, for quick tests.
+- ``direct`` — fill ``DIRECT_FILL_RATIO`` (3.2) × the depth (a random fill at solid fraction
+  0.3 settles to about 0.41 of its height), settle, trim, relax: the loosest bed, for quick
+  tests.
 
 Each protocol refuses a fill too low for the settled bed to stand above the surface.
+
+Relaxing (every protocol): at least ``relax_time``, then until the bed is at rest (99 % of the
+particles slower than ``rest_speed``) or ``relax_max_time`` has passed, under a background drag
+``relax_drag`` (1/s; the drag only removes the trimmed bed's residual motion sooner, a
+particle at rest feels none of it). The report's ``relax`` stage records whether it came to
+rest and its 99th-percentile speed.
 
 The bed spans x ∈ [0, length], y ∈ [−width/2, width/2], z ∈ [−depth, 0].
 """
@@ -232,9 +239,7 @@ class _Preparation:
         self.checkpoint = Path(work_dir) / PREPARATION_FILE if work_dir is not None else None
         self.interval = float(checkpoint_interval)
         soil = bed.soil
-        fill_top = {"tall-fill": bed.fill_height, "surcharge": bed.surcharge_fill_height,
-                    "direct": 2.5 * bed.depth}[bed.protocol]  # fmt: skip
-        self.fill_top = fill_top
+        fill_top = self.fill_top = bed.fill_top
         lo = np.array([0.0, -0.5 * bed.width, -bed.depth])
         hi = np.array([bed.length, 0.5 * bed.width, -bed.depth + fill_top])
         walls = box_walls(lo, hi + np.array([0, 0, 0.5 * fill_top]), STEEL)
@@ -321,12 +326,11 @@ class _Preparation:
             tops = np.sort(sim.state.position[:, 2] + sim.state.radius)
             settled_height = float(np.median(tops[-max(1, len(tops) // 20) :]) + bed.depth)
             if settled_height < bed.depth + 0.5 * bed.particle_diameter:
-                field_name = {"tall-fill": "bed.fill_height",
-                              "surcharge": "bed.surcharge_fill_height",
-                              "direct": "bed.protocol"}[bed.protocol]  # fmt: skip
-                allowed = (f"tall enough that the settled bed ({settled_height:.3f} m) stands "
-                           f"above bed.depth ({bed.depth} m) + half a particle")  # fmt: skip
-                raise InputError(field_name, self.fill_top, allowed)
+                allowed = (f"a fill whose settled bed ({settled_height:.3f} m) stands above "
+                           f"bed.depth ({bed.depth} m) + half a particle; the {bed.protocol} "
+                           f"protocol's fill was {self.fill_top:g} m tall")  # fmt: skip
+                raise InputError(f"bed.{bed.fill_top_field}", getattr(bed, bed.fill_top_field),
+                                 allowed)  # fmt: skip
             stages.append({"stage": "settle", **report.to_dict()})
             meta["settled_height"] = settled_height
             meta["settle_report"] = report.to_dict()
@@ -378,12 +382,14 @@ class _Preparation:
                 return bool(np.percentile(speed, 99) <= bed.rest_speed)
 
             if longest > 0:
+                sim.drag = bed.relax_drag  # set again when a preparation resumes here
                 rested = sim.run_until(at_rest, self._stage_steps_left(longest),
                                        check_interval=0.05, progress=self.progress,
                                        label="relaxing bed")  # fmt: skip
+                sim.drag = 0.0
                 speed = np.linalg.norm(sim.state.velocity, axis=1)
                 stages.append({"stage": "relax", "time_s": (sim.steps - start) * sim.dt,
-                               "at_rest": bool(rested),
+                               "at_rest": bool(rested), "drag_per_s": bed.relax_drag,
                                "speed_p99": float(np.percentile(speed, 99))})  # fmt: skip
             self._enter("done")
         assert meta["stage"] == order[-1]

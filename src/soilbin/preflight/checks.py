@@ -135,12 +135,6 @@ class _BedPlan:
     estimate: Estimate
 
 
-def _fill_top(bed: BedConfig) -> float:
-    """Height of the fill above the floor, m (the protocols of :mod:`soilbin.experiments.bed`)."""
-    return {"tall-fill": bed.fill_height, "surcharge": bed.surcharge_fill_height,
-            "direct": 2.5 * bed.depth}[bed.protocol]  # fmt: skip
-
-
 def _plan_bed(bed: BedConfig, threads: int | None, name=_bed_name, fill: bool = True) -> _BedPlan:
     """What preparing *bed* holds and costs; *fill*: check that the fill can make the bed."""
     d = bed.particle_diameter
@@ -154,14 +148,15 @@ def _plan_bed(bed: BedConfig, threads: int | None, name=_bed_name, fill: bool = 
                 f"particles across its {key} ({size:g} m is {size / d:.2g} particle diameters)",
             )  # fmt: skip
     sizes = (bed.size_min, bed.size_max)
-    top = _fill_top(bed)
+    top = bed.fill_top
     lo = (0.0, -0.5 * bed.width, -bed.depth)
     hi = (bed.length, 0.5 * bed.width, -bed.depth + top)
     filled = fill_count(lo, hi, d, sizes, bed.fill_solid_fraction)
     volume = mean_particle_volume(d, sizes)
     # the bulk of the settled fill, at its loosest; its top particles stand about half a
     # particle above it, where the preparation measures the settled height
-    settled = filled * volume / (bed.length * bed.width * LOOSE_SETTLED_FRACTION)
+    loosest = LOOSE_SETTLED_FRACTION[bed.soil.rolling_model]
+    settled = filled * volume / (bed.length * bed.width * loosest)
     needed = bed.depth
     if fill and settled < needed:
         field = {"tall-fill": "fill_height", "surcharge": "surcharge_fill_height",
@@ -172,9 +167,10 @@ def _plan_bed(bed: BedConfig, threads: int | None, name=_bed_name, fill: bool = 
             f"at least about {current * needed / max(settled, 1e-12):.3g} so that the fill "
             f"settles above {name('depth')} ({bed.depth:g} m): the {filled} particles filled "
             f"settle to about {settled:.3g} m even at a loose solid fraction of "
-            f"{LOOSE_SETTLED_FRACTION}",
+            f"{loosest}",
         )  # fmt: skip
-    kept = min(filled, int(bed.length * bed.width * bed.depth * SETTLED_SOLID_FRACTION / volume))
+    settled_fraction = SETTLED_SOLID_FRACTION[bed.soil.rolling_model]
+    kept = min(filled, int(bed.length * bed.width * bed.depth * settled_fraction / volume))
     dt = time_step(bed.soil, d, bed.size_min)
     settle = settle_time(top, bed.settle_max_time)
     settle_max = bed.settle_max_time
@@ -437,11 +433,11 @@ def check_comparison(scenario: Scenario, tools: dict[str, dict], bed_file=None,
     --------
     >>> from soilbin.config import parse_scenario
     >>> demo = parse_scenario({"bed": {"length": 1.0, "width": 0.4, "depth": 0.15,
-    ...     "particle_diameter": 0.012, "protocol": "surcharge", "surcharge_fill_height": 0.34},
+    ...     "particle_diameter": 0.012, "protocol": "surcharge", "surcharge_fill_height": 0.42},
     ...     "tool": {"depth": 0.12}, "analysis": {"zone_length": 0.3}})
     >>> e = check_comparison(demo, {"a": {"kind": "bioinspired"}, "b": {"kind": "conventional"}})
     >>> e.particles_filled
-    41215
+    51287
     """
     plans = []
     for overrides in tools.values():
@@ -504,8 +500,8 @@ def check_repose(scenario, threads: int | None = None, memory_limit: float | Non
     volume = mean_particle_volume(d, sizes)
     kept = filled
     if t.fill_mode == "trimmed":
-        kept = min(filled, int(math.pi * r_pipe**2 * t.fill_height * SETTLED_SOLID_FRACTION
-                               / volume))  # fmt: skip
+        kept = min(filled, int(math.pi * r_pipe**2 * t.fill_height
+                               * SETTLED_SOLID_FRACTION[soil.rolling_model] / volume))  # fmt: skip
     dt = time_step(soil, d, t.size_min)
     lift = (t.fill_height + 1.5 * d_max) / t.lift_speed
     settle = settle_time(fill_top, t.settle_max_time)

@@ -11,8 +11,9 @@ in a settled cohesive bed, 50 k – 1 M particles):
   :data:`ROLLING_C_BYTES`);
 - particle counts: the random fill holds exactly what :func:`fill_count` computes (the same
   arithmetic as :func:`soilbin.engine.factory.fill_box`); the settled and trimmed bed holds
-  about :data:`SETTLED_SOLID_FRACTION` of its volume (the demo's beds: 0.61 – 0.64), so a
-  0.9 m tall fill holds about 1.7 × the particles of the 0.25 m bed it is trimmed to.
+  about :data:`SETTLED_SOLID_FRACTION` of its volume (by rolling model), so a 0.9 m tall fill
+  holds about 1.5 × (type C; 1.7 × for type A) the particles of the 0.25 m bed it is trimmed
+  to.
 
 The time of a settling stage is not known before it runs (it stops when the contact count stops
 rising): the estimate takes the fall time of the fill plus the settling's minimum time, and the
@@ -40,11 +41,14 @@ START_UP_BYTES = 200.0 * 2**20
 """Memory of a soilbin process before its particles (the 50 k benchmark less its particles)."""
 START_UP_S = 10.0
 """Wall time of a process's start and of loading the engine's compiled kernels, s."""
-SETTLED_SOLID_FRACTION = 0.62
-"""Solid fraction of a settled, trimmed bed (sphere volume over bed volume; demo beds 0.61–0.64)."""
-LOOSE_SETTLED_FRACTION = 0.55
-"""The loosest a settled fill packs (random loose packing): a fill predicted to settle below the
-surface even at this fraction cannot make the bed."""
+SETTLED_SOLID_FRACTION = {"A": 0.62, "C": 0.72}
+"""Solid fraction of a settled, trimmed bed by rolling model (sphere volume over bed volume,
+overlaps counted twice; type A's demo beds 0.61–0.64, type C's 0.71–0.76: benchmarks/CALIBRATION.md,
+section 4)."""
+LOOSE_SETTLED_FRACTION = {"A": 0.55, "C": 0.65}
+"""The loosest a settled fill packs by rolling model: a fill predicted to settle below the
+surface even at this fraction cannot make the bed (type C lets the fill roll into a denser
+packing: a random fill at 0.3 settles to about 0.41 of its height)."""
 SETTLE_MIN_TIME = 0.2
 """Shortest settling, s (:func:`soilbin.experiments.settling.settle`'s ``min_time``)."""
 GRAVITY = 9.81
@@ -167,18 +171,18 @@ def in_parallel(parts: list[Estimate], workers: int) -> Estimate:
     )
 
 
-def engine_rate(threads: int, rolling_model: str = "A") -> float:
+def engine_rate(threads: int, rolling_model: str = "C") -> float:
     """Particle-steps per second of the engine on *threads* threads.
 
     Examples
     --------
-    >>> engine_rate(2) / 1e6
+    >>> engine_rate(2, "A") / 1e6
     11.6
     """
     return RATE_PER_THREAD * threads * (ROLLING_C_RATE if rolling_model == "C" else 1.0)
 
 
-def particle_bytes(rolling_model: str = "A") -> float:
+def particle_bytes(rolling_model: str = "C") -> float:
     """Engine memory per particle, bytes.
 
     Examples

@@ -9,9 +9,11 @@ torque, removes the chatter around ω = 0 and holds a particle still under any t
 computed with) is applied as it is — EDEM's standard model: it chatters around ω = 0, and a
 particle under a torque below Σ creeps.
 
-Type C (elastic–plastic spring, Ai et al. 2011, without its optional viscous term): a torque M
-per contact, history like the tangential spring, built by the relative rolling rotation,
-ΔM = −k_r ω_r Δt with k_r = 2.25 K1 μ_r² R_r², and capped at μ_r R_r F_n.
+Type C (elastic–plastic spring-dashpot, Ai et al. 2011): a torque M per contact, history like
+the tangential spring, built by the relative rolling rotation, ΔM = −k_r ω_r Δt with
+k_r = 2.25 K1 μ_r² R_r², and capped at μ_r R_r F_n; plus, while the spring is below its cap,
+a viscous torque −C_r ω_r with C_r = 2 η_r √(I_r k_r) (not history; Ai's f = 0 once the cap is
+reached), I_r the rolling inertia about the contact point, 1/I_r = Σ 1/(I + m r²).
 """
 
 import math
@@ -114,3 +116,53 @@ def rolling_spring_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz, dt, kr, limit):
     m2 = mx * mx + my * my + mz * mz
     s = limit / math.sqrt(m2) if m2 > limit * limit else 1.0
     return mx * s, my * s, mz * s
+
+
+@njit(cache=True, inline="always")
+def rolling_inertia(mass, radius):
+    """A sphere's moment of inertia about a point of its surface, I + m r² = 1.4 m r², kg·m².
+
+    Examples
+    --------
+    >>> rolling_inertia(2.0, 0.5)
+    0.7
+    """
+    return 1.4 * mass * radius * radius
+
+
+@njit(cache=True, inline="always")
+def rolling_damping_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz, kr, inertia, eta, limit):
+    """Viscous part of the type C rolling torque on particle i, N·m: −C_r ω_r,t with
+    C_r = 2 η_r √(I_r k_r) while the spring torque M (after this step) is below its cap, zero
+    once it has reached the cap (the contact rolls: full mobilisation, Ai et al. 2011, f = 0).
+
+    Parameters
+    ----------
+    mx, my, mz : float
+        The spring torque of this step (:func:`rolling_spring_torque`), N·m.
+    nx, ny, nz : float
+        Unit contact normal.
+    wrx, wry, wrz : float
+        Angular velocity of i relative to the other body, rad/s (its twist about n is dropped).
+    kr : float
+        Rolling stiffness, N·m/rad.
+    inertia : float
+        Rolling inertia I_r of the pair (:func:`rolling_inertia`; 1/I_r = 1/I_i + 1/I_j), kg·m².
+    eta : float
+        Damping ratio η_r (0: no viscous term).
+    limit : float
+        Largest spring torque μ_r R_r F_n, N·m.
+
+    Examples
+    --------
+    >>> [round(c, 12) for c in rolling_damping_torque(0., 0., 0., 0., 0., 1., 2., 0., 5.,
+    ...                                               1.0, 1.0, 0.5, 1.0)]  # −C_r ω_t, C_r = 1
+    [-2.0, -0.0, -0.0]
+    >>> rolling_damping_torque(1., 0., 0., 0., 0., 1., 2., 0., 0., 1.0, 1.0, 0.5, 1.0)  # at cap
+    (0.0, 0.0, 0.0)
+    """
+    if eta == 0.0 or mx * mx + my * my + mz * mz >= limit * limit * (1.0 - 1e-9):
+        return 0.0, 0.0, 0.0
+    cr = 2.0 * eta * math.sqrt(inertia * kr)
+    wn = wrx * nx + wry * ny + wrz * nz
+    return -cr * (wrx - wn * nx), -cr * (wry - wn * ny), -cr * (wrz - wn * nz)
