@@ -48,7 +48,7 @@ class BenchmarkResult:
     runs: list
     active_fraction: float = 1.0
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """Plain values (for ``--json``)."""
         return asdict(self)
 

@@ -46,7 +46,7 @@ class ReplicateSummary:
     cv_percent: float
     confidence: float
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """Return the summary as a plain ``dict`` (for JSON and tables)."""
         return asdict(self)
 

@@ -41,7 +41,7 @@ def register(app: typer.Typer) -> None:
             freeze=freeze,
         )
         if as_json:
-            typer.echo(json.dumps(result.as_dict()))
+            typer.echo(json.dumps(result.to_dict()))
             return
         typer.echo(
             f"{result.particles} particles, {result.steps} steps, {result.threads} threads "

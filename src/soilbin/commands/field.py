@@ -80,7 +80,7 @@ def draft(
     result = analyze_draft_file(file, angles_deg, window, tolerance_sd)
     if series_out is not None:
         result.series.to_csv(series_out, index=False)
-    summary = result.summary.as_dict()
+    summary = result.summary.to_dict()
     if as_json:
         payload = {
             "file": str(file),
@@ -131,7 +131,7 @@ def profile(
     if (distance is None) != (not time):
         raise InputError("speed", (distance, time), "both --distance and --time, or neither")
     result = analyze_profile_file(file, tolerance)
-    speed = compute_operating_speed(distance, time).as_dict() if distance is not None else None
+    speed = compute_operating_speed(distance, time).to_dict() if distance is not None else None
     if as_json:
         payload = {
             "file": str(file),
