@@ -130,21 +130,27 @@ def summarize_replicates(
 def summarize_groups(
     data: pd.DataFrame,
     by: str | Sequence[str],
-    metrics: Sequence[str],
+    metrics: Sequence[str] | None,
     confidence: float = 0.95,
+    *,
+    sort: bool = True,
 ) -> pd.DataFrame:
     """Replicate summary of each metric within each group, as a long table.
 
     Parameters
     ----------
     data : pandas.DataFrame
-        One row per replicate run.
+        One row per replicate run with a column per metric or, with ``metrics=None``, one row
+        per run and metric: the metric's name in a ``metric`` column, its value in ``value``.
     by : str or sequence of str
-        Column(s) defining the groups (e.g. ``"rake_angle"``).
-    metrics : sequence of str
-        Metric columns to summarise.
+        Column(s) defining the groups (e.g. ``"rake_angle"``); a missing (NaN) key is a group
+        of its own.
+    metrics : sequence of str or None
+        Metric columns to summarise; None for data with ``metric`` and ``value`` columns.
     confidence : float
         Confidence level of the intervals.
+    sort : bool
+        Groups in the order of their keys (default) or in the order they first appear.
 
     Returns
     -------
@@ -158,25 +164,37 @@ def summarize_groups(
     >>> df = pd.DataFrame({"angle": [15, 15, 25, 25], "draft": [1.0, 3.0, 4.0, 6.0]})
     >>> summarize_groups(df, "angle", ["draft"])[["angle", "mean", "sd"]].values.tolist()
     [[15.0, 2.0, 1.4142135623730951], [25.0, 5.0, 1.4142135623730951]]
+    >>> tidy = pd.DataFrame({"angle": 15, "metric": ["draft", "draft", "ridge", "ridge"],
+    ...                      "value": [1.0, 3.0, 0.02, 0.04]})
+    >>> summarize_groups(tidy, "angle", None)[["metric", "mean"]].values.tolist()
+    [['draft', 2.0], ['ridge', 0.03]]
     """
+    _check_confidence(confidence)
     keys = [by] if isinstance(by, str) else list(by)
+    tidy = metrics is None
+    if tidy:  # the metric's name is one more key; its values are in one column
+        keys, metrics = [*keys, "metric"], ["value"]
     missing = [c for c in [*keys, *metrics] if c not in data.columns]
     if missing:
         raise InputError("columns", missing, f"among {list(data.columns)}")
     rows = []
-    for group, part in data.groupby(keys, sort=True):
-        group = group if isinstance(group, tuple) else (group,)
+    for group, part in data.groupby(keys, sort=sort, dropna=False):
+        row = dict(zip(keys, group if isinstance(group, tuple) else (group,), strict=True))
         for metric in metrics:
-            values = part[metric].to_numpy(dtype=float)
-            if np.isfinite(values).any():
-                summary = asdict(summarize_replicates(values, confidence))
-            else:  # every run of the group failed: keep the row, with n = 0
-                summary = {**dict.fromkeys(_SUMMARY_FIELDS, float("nan")), "n": 0}
-                summary["confidence"] = confidence
-            rows.append({**dict(zip(keys, group, strict=True)), "metric": metric, **summary})
-    table = pd.DataFrame(rows)
+            label = {} if tidy else {"metric": metric}
+            rows.append({**row, **label, **_group_summary(part[metric], confidence)})
+    columns = [*keys, *([] if tidy else ["metric"]), *_SUMMARY_FIELDS]
+    table = pd.DataFrame(rows, columns=columns)
     table.attrs["confidence"] = confidence
     return table
+
+
+def _group_summary(values: pd.Series, confidence: float) -> dict:
+    values = values.to_numpy(dtype=float)
+    if np.isfinite(values).any():
+        return summarize_replicates(values, confidence).to_dict()
+    # every run of the group failed: keep the row, with n = 0
+    return {**dict.fromkeys(_SUMMARY_FIELDS, float("nan")), "n": 0, "confidence": confidence}
 
 
 def relative_difference(value: float, baseline: float) -> float:

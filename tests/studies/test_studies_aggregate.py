@@ -9,8 +9,8 @@ from soilbin.errors import InputError
 from soilbin.studies.aggregate import (
     compare_to_baseline,
     load_results,
-    summarise_replicates,
-    summarise_study,
+    summarize_settings,
+    summarize_study,
 )
 from soilbin.studies.runner import run_study
 from soilbin.studies.spec import expand_study
@@ -36,7 +36,7 @@ def comparison_results():
 
 
 def test_replicate_mean_sd_and_student_t_interval():
-    summary = summarise_replicates(comparison_results())
+    summary = summarize_settings(comparison_results())
     row = summary[(summary["tool.kind"] == "conventional") & (summary["metric"] == "draft_force")]
     row = row.iloc[0]
     assert (row["n"], row["mean"], row["sd"]) == (3, 888.0, 8.0)
@@ -48,7 +48,7 @@ def test_replicate_mean_sd_and_student_t_interval():
 
 
 def test_a_single_replicate_has_a_mean_but_no_spread():
-    summary = summarise_replicates(tidy([("bioinspired", 0.1, 1, "draft_force", 95.0)]))
+    summary = summarize_settings(tidy([("bioinspired", 0.1, 1, "draft_force", 95.0)]))
     assert summary.loc[0, "mean"] == 95.0
     assert np.isnan(summary.loc[0, "sd"]) and np.isnan(summary.loc[0, "ci_high"])
 
@@ -56,11 +56,11 @@ def test_a_single_replicate_has_a_mean_but_no_spread():
 def test_a_narrower_confidence_level_gives_a_narrower_interval():
     results = comparison_results()
     results = results[results["metric"] == "draft_force"]
-    wide = summarise_replicates(results, confidence=0.95)
-    narrow = summarise_replicates(results, confidence=0.5)
+    wide = summarize_settings(results, confidence=0.95)
+    narrow = summarize_settings(results, confidence=0.5)
     assert ((narrow["ci_high"] - narrow["ci_low"]) < (wide["ci_high"] - wide["ci_low"])).all()
     with pytest.raises(InputError, match="confidence"):
-        summarise_replicates(results, confidence=95)
+        summarize_settings(results, confidence=95)
 
 
 def test_relative_difference_and_welch_test_against_an_explicit_baseline():
@@ -123,14 +123,14 @@ def test_results_of_a_study_folder_aggregate_end_to_end(tmp_path):
     results = load_results(tmp_path)
     assert list(results.columns) == ["run_id", "name", "tool.kind", "bed.seed", "metric", "value"]
     assert len(results) == 6 * 2  # the failed runs have no results
-    table = summarise_study(tmp_path)  # the study file's baseline
+    table = summarize_study(tmp_path)  # the study file's baseline
     draft = table[table["metric"] == "draft_force"].set_index("tool.kind")
     # toy draft force: 1000 N + seed (bioinspired), 2000 N + seed (conventional)
     assert draft.loc["bioinspired", "mean"] == 1002.0
     assert draft.loc["conventional", "mean"] == 2002.0
     assert draft.loc["bioinspired", "relative_difference"] == pytest.approx(-1000 / 2002)
     assert draft.loc["bioinspired", "sd"] == pytest.approx(1.0)
-    plain = summarise_study(tmp_path, baseline={})
+    plain = summarize_study(tmp_path, baseline={})
     assert "baseline" not in plain.columns
     with pytest.raises(InputError, match=r"study\.sqlite"):
         load_results(tmp_path / "runs")

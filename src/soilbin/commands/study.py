@@ -112,10 +112,10 @@ def summary_command(
     csv: Path | None = typer.Option(None, "--csv", help="Also write the table to this CSV file."),
 ) -> None:
     """Print mean, SD and 95 % CI over replicates, and differences against the baseline."""
-    from soilbin.studies.aggregate import describe_baseline, summarise_study
+    from soilbin.studies.aggregate import describe_baseline, summarize_study
 
     setting = dict(_parse_setting(item) for item in baseline) or None
-    table = summarise_study(study_dir, baseline=setting)
+    table = summarize_study(study_dir, baseline=setting)
     if "baseline" in table.columns and len(table):
         typer.echo(f"baseline: {table['baseline'].iloc[0]}")
     elif setting:

@@ -15,7 +15,7 @@ from soilbin.errors import InputError
 from soilbin.field.validation import validation_table
 from soilbin.report.html import HtmlReport
 from soilbin.report.trend import find_best_setting, plot_trends
-from soilbin.studies.aggregate import load_results, summarise_study
+from soilbin.studies.aggregate import load_results, summarize_study
 from soilbin.studies.spec import SEED_AXIS
 
 TREND_METRICS = {
@@ -83,7 +83,7 @@ def write_study_report(
         f"{wide['run_id'].nunique()} finished runs; axes: {', '.join(axes) or 'none'}. "
         "Values in SI units; confidence intervals are Student-t 95 % over replicate seeds."
     )
-    summary = summarise_study(study_dir)
+    summary = summarize_study(study_dir)
     report.add_heading("Statistics")
     baseline = summary.attrs.get("baseline") if hasattr(summary, "attrs") else None
     caption = "Mean, SD and 95 % CI over replicates"

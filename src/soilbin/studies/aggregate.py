@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from soilbin.errors import InputError
-from soilbin.stats import summarize_replicates, welch_t_test
+from soilbin.stats import summarize_groups, welch_t_test
 from soilbin.studies.spec import SEED_AXIS
 from soilbin.studies.store import ResultsStore
 
@@ -70,19 +70,7 @@ def _setting_axes(results: pd.DataFrame, seed_axis: str) -> list[str]:
     return [c for c in results.columns if c not in _ID_COLUMNS and c != seed_axis]
 
 
-def _mean_interval(values: np.ndarray, confidence: float) -> dict[str, float]:
-    if len(values) == 0:
-        return dict.fromkeys(("mean", "sd", "sem", "ci_low", "ci_high"), np.nan) | {"n": 0}
-    summary = summarize_replicates(values, confidence)
-    return {k: getattr(summary, k) for k in ("n", "mean", "sd", "sem", "ci_low", "ci_high")}
-
-
-def _check_confidence(confidence: float) -> None:
-    if not 0 < confidence < 1:
-        raise InputError("confidence", confidence, "in (0, 1)")
-
-
-def summarise_replicates(
+def summarize_settings(
     results: pd.DataFrame, seed_axis: str = SEED_AXIS, confidence: float = 0.95
 ) -> pd.DataFrame:
     """Mean, SD and confidence interval of each metric over the replicates of each setting.
@@ -108,24 +96,13 @@ def summarise_replicates(
     --------
     >>> results = pd.DataFrame({"tool.depth": [0.1, 0.1, 0.1], "bed.seed": [1, 2, 3],
     ...                         "metric": "draft_force", "value": [90.0, 100.0, 110.0]})
-    >>> row = summarise_replicates(results).iloc[0]
+    >>> row = summarize_settings(results).iloc[0]
     >>> print(row["mean"], row["sd"], round(row["ci_high"], 2))
     100.0 10.0 124.84
     """
-    _check_confidence(confidence)
     axes = _setting_axes(results, seed_axis)
-    rows = []
-    for keys, group in results.groupby([*axes, "metric"], sort=False, dropna=False):
-        values = group["value"].dropna().to_numpy(dtype=float)
-        rows.append(
-            {
-                **dict(zip([*axes, "metric"], keys, strict=True)),
-                **_mean_interval(values, confidence),
-                "confidence": confidence,
-            }
-        )
-    columns = [*axes, "metric", "n", "mean", "sd", "sem", "ci_low", "ci_high", "confidence"]
-    return pd.DataFrame(rows, columns=columns)
+    summary = summarize_groups(results, axes, None, confidence, sort=False)
+    return summary.drop(columns="cv_percent")
 
 
 def describe_baseline(baseline: Mapping[str, Any]) -> str:
@@ -164,7 +141,7 @@ def compare_to_baseline(
     Returns
     -------
     DataFrame
-        The columns of :func:`summarise_replicates` plus ``baseline`` (the baseline in words),
+        The columns of :func:`summarize_settings` plus ``baseline`` (the baseline in words),
         ``baseline_n``, ``baseline_mean``, ``difference`` (mean − baseline_mean, metric unit),
         ``relative_difference`` (difference / baseline_mean, a fraction; NaN when the
         baseline mean is 0), ``welch_t`` and ``welch_p`` (two-sided; NaN with fewer than two
@@ -193,7 +170,7 @@ def compare_to_baseline(
             raise InputError("baseline", key, f"one of the setting axes {axes}")
         if not (results[key] == value).any():
             raise InputError(f"baseline.{key}", value, f"one of {sorted(results[key].unique())}")
-    summary = summarise_replicates(results, seed_axis=seed_axis, confidence=confidence)
+    summary = summarize_settings(results, seed_axis=seed_axis, confidence=confidence)
     others = [a for a in axes if a not in baseline]
     in_baseline = np.logical_and.reduce([results[k] == v for k, v in baseline.items()])
     reference = {
@@ -245,10 +222,10 @@ def _comparison(values: np.ndarray, base_values: np.ndarray) -> dict[str, float]
     }
 
 
-def summarise_study(
+def summarize_study(
     study_dir: str | Path, baseline: Mapping[str, Any] | None = None, confidence: float = 0.95
 ) -> pd.DataFrame:
-    """Summarise a study folder: replicate statistics, compared with a baseline when one is set.
+    """Summarize a study folder: replicate statistics, compared with a baseline when one is set.
 
     Parameters
     ----------
@@ -263,7 +240,7 @@ def summarise_study(
     Returns
     -------
     DataFrame
-        As :func:`compare_to_baseline`, or :func:`summarise_replicates` without a baseline.
+        As :func:`compare_to_baseline`, or :func:`summarize_settings` without a baseline.
     """
     results = load_results(study_dir)
     if baseline is None:
@@ -271,4 +248,4 @@ def summarise_study(
             baseline = store.study_facts()["baseline"]
     if baseline:
         return compare_to_baseline(results, baseline, confidence=confidence)
-    return summarise_replicates(results, confidence=confidence)
+    return summarize_settings(results, confidence=confidence)
