@@ -8,50 +8,64 @@ from pathlib import Path
 import typer
 
 
+def _add_test_command(app: typer.Typer, name: str, run_test) -> None:
+    """Add ``soilbin NAME SCENARIO --out DIR``, a virtual test into a run folder: *run_test*
+    takes the command's arguments and returns the line it prints; its docstring is the help."""
+
+    @app.command(name, help=run_test.__doc__)
+    def command(
+        scenario: Path = typer.Argument(..., help="Scenario TOML: [soil] and [test] tables."),
+        out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
+        threads: int | None = typer.Option(None, "--threads", help="Engine threads."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing folder."),
+    ) -> None:
+        typer.echo(run_test(scenario, out, threads, overwrite))
+
+
+def _run_test(model, check, run, scenario: Path, out: Path, threads, overwrite: bool):
+    """Read *scenario* as a *model*, check it and the run folder, announce the estimate and run
+    the test; returns *run*'s ``(folder, result)``."""
+    from soilbin import preflight
+    from soilbin.experiments.repose import load_model_file
+
+    config = load_model_file(model, scenario)
+    preflight.check_output(out, overwrite)
+    preflight.announce(check(config, threads))
+    return run(config, out, scenario, threads, overwrite=overwrite)
+
+
+def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool) -> str:
+    """Lifting-cylinder test: pile height (and angle of repose where a cone forms)."""
+    from soilbin.experiments.repose import ReposeScenario, run_repose_scenario
+    from soilbin.preflight import check_repose
+
+    folder, result = _run_test(
+        ReposeScenario, check_repose, run_repose_scenario, scenario, out, threads, overwrite
+    )
+    pile = result.pile
+    angle = "no cone (dome)" if pile.angle_of_repose_deg is None else (
+        f"{pile.angle_of_repose_deg:.1f}°")  # fmt: skip
+    return (f"pile height {1e3 * pile.pile_height:.1f} mm, angle of repose {angle}, "
+            f"{pile.pile_particles} particles in the pile; run folder {folder}")  # fmt: skip
+
+
+def _packing(scenario: Path, out: Path, threads: int | None, overwrite: bool) -> str:
+    """Packing-density test: bulk density, solid fraction, coordination, mean overlap."""
+    from soilbin.experiments.packing import PackingScenario, run_packing_scenario
+    from soilbin.preflight import check_packing
+
+    folder, r = _run_test(
+        PackingScenario, check_packing, run_packing_scenario, scenario, out, threads, overwrite
+    )
+    return (f"bulk density {r.bulk_density:.1f} kg/m³, solid fraction {r.solid_fraction:.3f}, "
+            f"coordination {r.coordination_number:.2f}, mean overlap/R "
+            f"{r.mean_overlap_ratio:.3f} ({r.protocol}); run folder {folder}")  # fmt: skip
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``repose``, ``packing`` and ``calibrate`` commands to *app*."""
-
-    @app.command("repose")
-    def repose(
-        scenario: Path = typer.Argument(..., help="Scenario TOML: [soil] and [test] tables."),
-        out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
-        threads: int | None = typer.Option(None, "--threads", help="Engine threads."),
-        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing folder."),
-    ) -> None:
-        """Lifting-cylinder test: pile height (and angle of repose where a cone forms)."""
-        from soilbin import preflight
-        from soilbin.experiments.repose import ReposeScenario, load_model_file, run_repose_scenario
-
-        config = load_model_file(ReposeScenario, scenario)
-        preflight.check_output(out, overwrite)
-        preflight.announce(preflight.check_repose(config, threads))
-        folder, result = run_repose_scenario(config, out, scenario, threads, overwrite=overwrite)
-        pile = result.pile
-        angle = "no cone (dome)" if pile.angle_of_repose_deg is None else (
-            f"{pile.angle_of_repose_deg:.1f}°")  # fmt: skip
-        typer.echo(f"pile height {1e3 * pile.pile_height:.1f} mm, angle of repose {angle}, "
-                   f"{pile.pile_particles} particles in the pile; run folder {folder}")  # fmt: skip
-
-    @app.command("packing")
-    def packing(
-        scenario: Path = typer.Argument(..., help="Scenario TOML: [soil] and [test] tables."),
-        out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
-        threads: int | None = typer.Option(None, "--threads", help="Engine threads."),
-        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing folder."),
-    ) -> None:
-        """Packing-density test: bulk density, solid fraction, coordination, mean overlap."""
-        from soilbin import preflight
-        from soilbin.experiments.packing import PackingScenario, run_packing_scenario
-        from soilbin.experiments.repose import load_model_file
-
-        config = load_model_file(PackingScenario, scenario)
-        preflight.check_output(out, overwrite)
-        preflight.announce(preflight.check_packing(config, threads))
-        folder, r = run_packing_scenario(config, out, scenario, threads, overwrite=overwrite)
-        typer.echo(f"bulk density {r.bulk_density:.1f} kg/m³, solid fraction "
-                   f"{r.solid_fraction:.3f}, coordination {r.coordination_number:.2f}, mean "
-                   f"overlap/R {r.mean_overlap_ratio:.3f} ({r.protocol}); run folder "
-                   f"{folder}")  # fmt: skip
+    _add_test_command(app, "repose", _repose)
+    _add_test_command(app, "packing", _packing)
 
     @app.command("calibrate")
     def calibrate(
