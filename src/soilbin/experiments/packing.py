@@ -23,8 +23,6 @@ Scenario files are TOML with a ``[soil]`` table (:class:`~soilbin.config.SoilCon
 
 from __future__ import annotations
 
-import json
-import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -195,13 +193,9 @@ def run_packing_scenario(
 ) -> tuple[Path, PackingResult]:
     """Run a packing scenario into a run folder: ``scenario.toml`` (a copy of *source* when
     given), ``metrics.json`` and ``packing.json``; the folder appears only when complete."""
-    from soilbin.io.runfolder import run_folder, write_metrics
+    from soilbin.experiments.repose import run_test_in_folder
 
-    with run_folder(out_dir, overwrite=overwrite) as tmp:
-        if source is not None:
-            shutil.copyfile(source, tmp / "scenario.toml")
-        result = run_packing_test(scenario.test, scenario.soil, threads, progress)
-        write_metrics(tmp, *result.metrics())
-        document = {"name": scenario.name, "scenario": scenario.model_dump(), **result.to_dict()}
-        (tmp / "packing.json").write_text(json.dumps(document, indent=2) + "\n")
-    return Path(out_dir), result
+    def run(folder: Path) -> PackingResult:
+        return run_packing_test(scenario.test, scenario.soil, threads, progress)
+
+    return run_test_in_folder(scenario, run, "packing.json", out_dir, source, overwrite)

@@ -162,6 +162,59 @@ def plain_json(value):
     return value
 
 
+def run_test_in_folder(
+    scenario, run_test, document_file: str, out_dir: str | Path,
+    source: str | Path | None = None, overwrite: bool = False,
+):  # fmt: skip
+    """Run a virtual test into a run folder that appears only when complete.
+
+    The folder holds ``scenario.toml`` (a copy of *source* when given), ``metrics.json``,
+    *document_file* (the scenario's name, the scenario and the result, as strict JSON) and what
+    *run_test* writes.
+
+    Parameters
+    ----------
+    scenario : pydantic model
+        The test's scenario, with a ``name``.
+    run_test : callable
+        ``run_test(folder)``: runs the test, may write more files into the (temporary) run
+        folder, and returns the result, an object with ``metrics()`` (values and units) and
+        ``to_dict()``.
+    document_file : str
+        Name of the JSON document, e.g. ``pile.json``.
+    out_dir, source, overwrite
+        The run folder, the scenario file and whether an existing folder is replaced.
+
+    Returns
+    -------
+    (pathlib.Path, result)
+        The run folder and what *run_test* returned.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> class Result:
+    ...     def metrics(self):
+    ...         return {"pile_height": 0.05}, {"pile_height": "m"}
+    ...     def to_dict(self):
+    ...         return {"pile_height": 0.05}
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "run"
+    >>> folder, _ = run_test_in_folder(ReposeScenario(), lambda f: Result(), "pile.json", out)
+    >>> sorted(p.name for p in folder.iterdir())
+    ['.complete', 'metrics.json', 'pile.json']
+    """
+    from soilbin.io.runfolder import run_folder, write_metrics
+
+    with run_folder(out_dir, overwrite=overwrite) as tmp:
+        if source is not None:
+            shutil.copyfile(source, tmp / "scenario.toml")
+        result = run_test(tmp)
+        write_metrics(tmp, *result.metrics())
+        document = {"name": scenario.name, "scenario": scenario.model_dump(), **result.to_dict()}
+        (tmp / document_file).write_text(json.dumps(plain_json(document), indent=2) + "\n")
+    return Path(out_dir), result
+
+
 @dataclass
 class PileMeasure:
     """The pile left in the cap (m, degrees; heights above the floor).
@@ -565,20 +618,14 @@ def run_repose_scenario(
     """
     import pandas as pd
 
-    from soilbin.io.runfolder import run_folder, write_metrics
-
-    with run_folder(out_dir, overwrite=overwrite) as tmp:
-        if source is not None:
-            shutil.copyfile(source, tmp / "scenario.toml")
+    def run(folder: Path) -> ReposeResult:
         final, result = run_lifting_cylinder(scenario.test, scenario.soil, threads, progress)
-        values, units = result.metrics()
-        write_metrics(tmp, values, units)
-        document = {"name": scenario.name, "scenario": scenario.model_dump(), **result.to_dict()}
-        (tmp / "pile.json").write_text(json.dumps(plain_json(document), indent=2) + "\n")
         table = pd.DataFrame(
             {"x": final.position[:, 0], "y": final.position[:, 1], "z": final.position[:, 2],
              "radius": final.radius}
         )  # fmt: skip
-        table.to_csv(tmp / "particles.csv", index=False)
-        plot_pile(final, scenario.test, result.pile, tmp / "figures" / "pile.png")
-    return Path(out_dir), result
+        table.to_csv(folder / "particles.csv", index=False)
+        plot_pile(final, scenario.test, result.pile, folder / "figures" / "pile.png")
+        return result
+
+    return run_test_in_folder(scenario, run, "pile.json", out_dir, source, overwrite)
