@@ -389,6 +389,31 @@ def parse_override(text: str) -> tuple[list[str], object]:
         return path, raw
 
 
+def parent_table(data: dict, path: list[str], field: str, given: object) -> dict:
+    """The table of the nested *data* that holds the last key of the dotted *path*; missing
+    tables on the way are created. A key on the way that holds a value is refused, as *field*
+    = *given*.
+
+    Examples
+    --------
+    >>> data = {"tool": {"depth": 0.2}}
+    >>> parent_table(data, ["run", "threads"], "--set", "run.threads=1")["threads"] = 1
+    >>> data
+    {'tool': {'depth': 0.2}, 'run': {'threads': 1}}
+    >>> parent_table(data, ["tool", "depth", "x"], "--set", "tool.depth.x=1")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: --set = 'tool.depth.x=1' is not allowed: ... (depth is a value)
+    """
+    node = data
+    for part in path[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise InputError(field, given, f"a key inside a table ({part} is a value)")
+        node = child
+    return node
+
+
 def apply_overrides(data: dict, overrides) -> dict:
     """A copy of the nested *data* with every ``KEY=VALUE`` of *overrides* set (a value of
     ``none`` removes the key, so its default applies); the result is validated by the caller.
@@ -403,12 +428,7 @@ def apply_overrides(data: dict, overrides) -> dict:
     out = copy.deepcopy(data)
     for text in overrides:
         path, value = parse_override(text)
-        node = out
-        for part in path[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise InputError("--set", text, f"a key inside a table ({part} is a value)")
-            node = child
+        node = parent_table(out, path, "--set", text)
         if value is None:
             node.pop(path[-1], None)
         else:

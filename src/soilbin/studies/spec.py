@@ -39,7 +39,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from soilbin.config import include_soil_file, read_toml
+from soilbin.config import include_soil_file, parent_table, read_toml
 from soilbin.errors import InputError
 
 DEFAULT_RUNNER = "soilbin.experiments.subsoiling:run_scenario"
@@ -276,7 +276,8 @@ def expand_study(
     for parameters in _combinations(axes, spec.mode):
         scenario = copy.deepcopy(base)
         for key, value in parameters.items():
-            _set_dotted(scenario, key, copy.deepcopy(value))
+            path = key.split(".")
+            parent_table(scenario, path, "axes", key)[path[-1]] = copy.deepcopy(value)
         bed = scenario.get("bed", {})
         bed_id = short_hash(bed)
         beds.setdefault(bed_id, StudyBed(id=bed_id, parameters=copy.deepcopy(bed)))
@@ -396,17 +397,6 @@ def _has_dotted(table: dict[str, Any], key: str) -> bool:
             return False
         node = node[part]
     return True
-
-
-def _set_dotted(table: dict[str, Any], key: str, value: Any) -> None:
-    parts = key.split(".")
-    node = table
-    for part in parts[:-1]:
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise InputError("axes", key, f"a path through tables ({part!r} is a value)")
-        node = child
-    node[parts[-1]] = value
 
 
 def _axis_labels(keys: list[str]) -> dict[str, str]:
