@@ -47,6 +47,14 @@ def _native(name: str, value: object, count: int) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=array.dtype.newbyteorder("="))
 
 
+def _points(name: str, value: object, rows: str) -> np.ndarray:
+    """*value* as native (count, 3) positions, refused as *name* unless shaped (*rows*, 3)."""
+    points = np.asarray(value)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise InputError(f"{name}.shape", points.shape, f"({rows}, 3)")
+    return _native(name, points, points.shape[0])
+
+
 def _write_vtu(
     base: Path,
     points: np.ndarray,
@@ -151,13 +159,28 @@ class ParaViewWriter:
     def __exit__(self, *exc_info: object) -> None:
         self.close()
 
-    def _next_base(self, series: str, time: float) -> Path:
+    def _write_step(
+        self,
+        series: str,
+        time: float,
+        points: np.ndarray,
+        connectivity: np.ndarray,
+        offsets: np.ndarray,
+        cell_types: np.ndarray,
+        point_data: Mapping[str, np.ndarray],
+        cell_data: Mapping[str, np.ndarray],
+    ) -> Path:
+        """Write the next ``.vtu`` of *series*, at a *time* after its last, and list it."""
         time = float(time)
         entries = self._series.get(series, [])
         if not np.isfinite(time) or (entries and time <= entries[-1][0]):
             after = f" after {entries[-1][0]!r} s" if entries else ""
             raise InputError(f"{series} time", time, f"a finite time{after}")
-        return self.folder / f"{series}_{len(entries):06d}"
+        base = self.folder / f"{series}_{len(entries):06d}"
+        path = _write_vtu(base, points, connectivity, offsets, cell_types, time, point_data,
+                          cell_data)  # fmt: skip
+        self._series.setdefault(series, []).append((time, path))
+        return path
 
     def write_particles(
         self,
@@ -190,17 +213,14 @@ class ParaViewWriter:
         Returns
         -------
         pathlib.Path
-            The ``.vtu`` file written.
+            The file written, ``particles_NNNNNN.vtu``.
 
         Raises
         ------
         soilbin.errors.InputError
             For a time that does not increase or arrays of the wrong shape or dtype.
         """
-        points = np.asarray(positions)
-        if points.ndim != 2 or points.shape[1] != 3:
-            raise InputError("positions.shape", points.shape, "(N, 3)")
-        points = _native("positions", points, points.shape[0])
+        points = _points("positions", positions, "N")
         count = points.shape[0]
         named = {"radius": radii, "velocity": velocities, "id": ids, "material": materials}
         clashes = sorted(set(extra or {}) & set(named))
@@ -214,19 +234,16 @@ class ParaViewWriter:
         }
         if "velocity" in data and data["velocity"].shape != (count, 3):
             raise InputError("velocity.shape", data["velocity"].shape, f"({count}, 3)")
-        base = self._next_base(PARTICLES, time)
-        path = _write_vtu(
-            base,
+        return self._write_step(
+            PARTICLES,
+            time,
             points,
             np.arange(count, dtype=np.int64),
             np.arange(1, count + 1, dtype=np.int64),
             np.full(count, VtkVertex.tid, dtype=np.uint8),
-            float(time),
             data,
             {},
         )
-        self._series.setdefault(PARTICLES, []).append((float(time), path))
-        return path
 
     def write_mesh(
         self,
@@ -258,7 +275,7 @@ class ParaViewWriter:
         Returns
         -------
         pathlib.Path
-            The ``.vtu`` file written.
+            The file written, ``<name>_NNNNNN.vtu``.
 
         Raises
         ------
@@ -269,10 +286,7 @@ class ParaViewWriter:
         if not isinstance(name, str) or not _NAME_PATTERN.fullmatch(name) or name == PARTICLES:
             allowed = "letters, digits, '_', '-', '.' (not 'particles')"
             raise InputError("mesh name", name, allowed)
-        points = np.asarray(vertices)
-        if points.ndim != 2 or points.shape[1] != 3:
-            raise InputError("vertices.shape", points.shape, "(V, 3)")
-        points = _native("vertices", points, points.shape[0])
+        points = _points("vertices", vertices, "V")
         triangles = np.asarray(faces)
         if triangles.ndim != 2 or triangles.shape[1] != 3 or triangles.shape[0] == 0:
             raise InputError("faces.shape", triangles.shape, "(F, 3) with F ≥ 1")
@@ -287,19 +301,16 @@ class ParaViewWriter:
         face_arrays = {
             key: _native(key, value, len(triangles)) for key, value in (cell_data or {}).items()
         }
-        base = self._next_base(name, time)
-        path = _write_vtu(
-            base,
+        return self._write_step(
+            name,
+            time,
             points,
             triangles.astype(np.int64).ravel(),
             np.arange(3, 3 * len(triangles) + 1, 3, dtype=np.int64),
             np.full(len(triangles), VtkTriangle.tid, dtype=np.uint8),
-            float(time),
             vertex_arrays,
             face_arrays,
         )
-        self._series.setdefault(name, []).append((float(time), path))
-        return path
 
     def close(self) -> list[Path]:
         """Write one ``.pvd`` collection per series (particles and each mesh).
