@@ -144,10 +144,7 @@ def compute_furrow_area(y: np.ndarray, boundary_z: np.ndarray) -> float:
 
     Parameters
     ----------
-    y : (n,) array_like
-        Lateral pin positions (m), increasing.
-    boundary_z : (n,) array_like
-        Failure-boundary heights relative to the original surface (m).
+    y, boundary_z : see :func:`find_furrow_edges`.
 
     Returns
     -------
