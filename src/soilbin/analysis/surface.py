@@ -219,10 +219,7 @@ def measure_surface_profile(
 
     Parameters
     ----------
-    y : (M,) array, m — lateral positions, increasing (points with a NaN height are dropped).
-    z : (M,) array, m — surface height.
-    level : float, m — original surface height.
-    tolerance : float, m — deviations within ±tolerance of ``level`` count as level.
+    y, z, level, tolerance : see :func:`find_surface_edges`.
     tool_y : float, m — the tool centre plane.
 
     Returns
