@@ -224,24 +224,13 @@ def run_study(
                 to_run.append(run)
         store.mark_pending(run.id for run in to_run)
         tracker = _Tracker(store, total=len(study.runs), already=skipped + recovered)
+        work = _Work(study, to_run, runs_root, beds_root, run_function, prepare_bed_function,
+                     tracker)  # fmt: skip
         with _progress_display(tracker, progress):
             if scheduler == SYNCHRONOUS:
-                _run_in_process(
-                    study, to_run, runs_root, beds_root, run_function, prepare_bed_function, tracker
-                )
+                _run_in_process(work)
             else:
-                _run_on_dask(
-                    study,
-                    to_run,
-                    runs_root,
-                    beds_root,
-                    run_function,
-                    prepare_bed_function,
-                    tracker,
-                    workers,
-                    scheduler,
-                    threads,
-                )
+                _run_on_dask(work, workers, scheduler, threads)
     return StudyOutcome(
         total=len(study.runs),
         skipped=skipped,
@@ -414,79 +403,75 @@ class _Tracker:
             listener()
 
 
-def _beds_needed(study: Study, runs: list[StudyRun]) -> dict[str, dict]:
-    return {run.bed_id: study.beds[run.bed_id].parameters for run in runs}
+@dataclass(frozen=True)
+class _Work:
+    """The runs one invocation of :func:`run_study` has left to do, and what they need."""
+
+    study: Study
+    runs: list[StudyRun]
+    runs_root: Path
+    beds_root: Path
+    run_function: RunFunction
+    prepare_bed_function: BedFunction
+    tracker: _Tracker
+
+    def beds_needed(self) -> dict[str, dict]:
+        return {run.bed_id: self.study.beds[run.bed_id].parameters for run in self.runs}
 
 
-def _run_in_process(
-    study: Study,
-    runs: list[StudyRun],
-    runs_root: Path,
-    beds_root: Path,
-    run_function: RunFunction,
-    prepare_bed_function: BedFunction,
-    tracker: _Tracker,
-) -> None:
+def _run_in_process(work: _Work) -> None:
     bed_results = {}
-    for bed_id, parameters in _beds_needed(study, runs).items():
-        bed_results[bed_id] = prepare_bed_task(prepare_bed_function, bed_id, parameters, beds_root)
-        tracker.bed_finished(bed_id, bed_results[bed_id])
-    for run in runs:
-        tracker.started(run.id, time.time())
+    for bed_id, parameters in work.beds_needed().items():
+        bed_results[bed_id] = prepare_bed_task(
+            work.prepare_bed_function, bed_id, parameters, work.beds_root
+        )
+        work.tracker.bed_finished(bed_id, bed_results[bed_id])
+    for run in work.runs:
+        work.tracker.started(run.id, time.time())
         result = execute_run_task(
-            run_function,
+            work.run_function,
             run.id,
             run.name,
             run.parameters,
             run.scenario,
             bed_results[run.bed_id],
-            runs_root,
+            work.runs_root,
         )
-        tracker.finished(run.id, result)
+        work.tracker.finished(run.id, result)
 
 
-def _run_on_dask(
-    study: Study,
-    runs: list[StudyRun],
-    runs_root: Path,
-    beds_root: Path,
-    run_function: RunFunction,
-    prepare_bed_function: BedFunction,
-    tracker: _Tracker,
-    workers: int | None,
-    scheduler: str | None,
-    threads: int = 1,
-) -> None:
-    if not runs:
+def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, threads: int = 1) -> None:
+    if not work.runs:
         return
+    tracker = work.tracker
     token = uuid.uuid4().hex[:8]
     with _dask_client(workers, scheduler, threads) as client:
         started: queue.Queue = queue.Queue()
         client.subscribe_topic(_STARTED_TOPIC, lambda event: started.put(event[1]))
         pending = {}
         bed_futures = {}
-        for bed_id, parameters in _beds_needed(study, runs).items():
+        for bed_id, parameters in work.beds_needed().items():
             future = client.submit(
                 prepare_bed_task,
-                prepare_bed_function,
+                work.prepare_bed_function,
                 bed_id,
                 parameters,
-                beds_root,
+                work.beds_root,
                 key=f"bed-{bed_id}-{token}",
                 pure=False,
             )
             bed_futures[bed_id] = future
             pending[future] = ("bed", bed_id)
-        for run in runs:
+        for run in work.runs:
             future = client.submit(
                 execute_run_task,
-                run_function,
+                work.run_function,
                 run.id,
                 run.name,
                 run.parameters,
                 run.scenario,
                 bed_futures[run.bed_id],
-                runs_root,
+                work.runs_root,
                 key=f"run-{run.id}-{token}",
                 pure=False,
             )
