@@ -395,7 +395,7 @@ class DeviceGeometryContacts:
                 self._tri_start, self._tri_items, self._mat, v["vel"], v["omega"], v["center"],
                 tables, dt, options.cohesion_code, options.normal_dashpot,
                 options.limits_use_net_force, options.rolling_spring, options.tangential_mindlin,
-                rec, rec_count, overflow, redo, self.status_row,
+                options.rolling_damping, rec, rec_count, overflow, redo, self.status_row,
             )  # fmt: skip
             self.status_row.copy_to_host(self._part_host)  # waits for the kernel
             needed = int(self._part_host[:blocks].max())

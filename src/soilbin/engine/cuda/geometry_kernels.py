@@ -29,6 +29,8 @@ from soilbin.engine.cuda.laws import (
     d_add_candidate,
     d_closest_point_on_triangle,
     d_has_priority,
+    d_rolling_damping_torque,
+    d_rolling_inertia,
     d_rolling_spring_torque,
     d_soil_contact,
 )
@@ -159,8 +161,8 @@ def geometry_forces(
     near, active, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi,
     wcount, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
     tri, tri_normal, tri_geom, tri_start, tri_items, geom_mat, geom_vel, geom_omega,
-    geom_center, tables, dt, coh_version, dashpot, use_net, rolling_spring, mindlin, rec,
-    rec_count, overflow, redo, part,
+    geom_center, tables, dt, coh_version, dashpot, use_net, rolling_spring, mindlin,
+    rolling_damping, rec, rec_count, overflow, redo, part,
 ):  # fmt: skip
     """:func:`soilbin.engine.geometry_kernels.geometry_forces`, one near particle per thread;
     the history slots are the particle's own (``wkey[i]``, ...); each kept contact's load on
@@ -330,20 +332,25 @@ def geometry_forces(
             mu_r = tables[5, a_, b_]
             if rolling_spring:  # type C: R_r = R_i against geometry
                 kr = 2.25 * tables[0, a_, b_] * ri * mu_r**2 * ri * ri
-                rmx, rmy, rmz = d_rolling_spring_torque(
-                    rmx, rmy, rmz, nx, ny, nz, w[i, 0] - geom_omega[g, 0],
-                    w[i, 1] - geom_omega[g, 1], w[i, 2] - geom_omega[g, 2], dt, kr,
-                    mu_r * ri * flim,
-                )  # fmt: skip
+                limit = mu_r * ri * flim
+                wrx = w[i, 0] - geom_omega[g, 0]
+                wry = w[i, 1] - geom_omega[g, 1]
+                wrz = w[i, 2] - geom_omega[g, 2]
+                rmx, rmy, rmz = d_rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz,
+                                                        dt, kr, limit)  # fmt: skip
                 nxi[kept, 3] = rmx
                 nxi[kept, 4] = rmy
                 nxi[kept, 5] = rmz
-                torque[i, 0] += rmx
-                torque[i, 1] += rmy
-                torque[i, 2] += rmz
-                tgx -= rmx
-                tgy -= rmy
-                tgz -= rmz
+                dmx, dmy, dmz = d_rolling_damping_torque(
+                    rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr, d_rolling_inertia(mass[i], ri),
+                    rolling_damping, limit,
+                )  # fmt: skip
+                torque[i, 0] += rmx + dmx
+                torque[i, 1] += rmy + dmy
+                torque[i, 2] += rmz + dmz
+                tgx -= rmx + dmx
+                tgy -= rmy + dmy
+                tgz -= rmz + dmz
             else:
                 mroll[i] += mu_r * flim * arm
             rec[idx, kept, 0] = -fx

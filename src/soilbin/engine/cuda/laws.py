@@ -22,7 +22,12 @@ from soilbin.engine.geometry_kernels import (
     closest_point_on_triangle,
 )
 from soilbin.engine.laws.contact import soil_contact
-from soilbin.engine.laws.rolling import apply_rolling_resistance, rolling_spring_torque
+from soilbin.engine.laws.rolling import (
+    apply_rolling_resistance,
+    rolling_damping_torque,
+    rolling_inertia,
+    rolling_spring_torque,
+)
 
 _built: dict = {}
 
@@ -56,6 +61,8 @@ def device(fn):
 
 d_soil_contact = device(soil_contact)
 d_rolling_spring_torque = device(rolling_spring_torque)
+d_rolling_damping_torque = device(rolling_damping_torque)
+d_rolling_inertia = device(rolling_inertia)
 d_apply_rolling_resistance = device(apply_rolling_resistance)
 d_closest_point_on_triangle = device(closest_point_on_triangle)
 d_add_candidate = device(_add_candidate)

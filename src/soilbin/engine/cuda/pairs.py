@@ -24,14 +24,19 @@ import numpy as np
 from numba import cuda, float64
 
 from soilbin.engine.contacts import PAIR_PARAMETERS
-from soilbin.engine.cuda.laws import d_rolling_spring_torque, d_soil_contact
+from soilbin.engine.cuda.laws import (
+    d_rolling_damping_torque,
+    d_rolling_inertia,
+    d_rolling_spring_torque,
+    d_soil_contact,
+)
 from soilbin.engine.cuda.runtime import THREADS, launch
 
 
 @cuda.jit
 def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr, low_link,
                  d0_in, xi_in, d0_out, xi_out, force, torque, mroll, parameters, n_mat, dt,
-                 coh_version, dashpot, use_net, rolling_spring, mindlin, active,
+                 coh_version, dashpot, use_net, rolling_spring, mindlin, active, rolling_damping,
                  part):  # fmt: skip
     sh = cuda.shared.array(THREADS, float64)
     contacts = 0
@@ -109,12 +114,22 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
             mx = 0.0
             my = 0.0
             mz = 0.0
+            dmx = 0.0
+            dmy = 0.0
+            dmz = 0.0
             if rolling_spring:
                 kr = 2.25 * parameters[0, pt] * r_star * mu_r * mu_r * r_star * r_star
-                mx, my, mz = d_rolling_spring_torque(
-                    xi_in[e, 3], xi_in[e, 4], xi_in[e, 5], nx, ny, nz, w[i, 0] - w[j, 0],
-                    w[i, 1] - w[j, 1], w[i, 2] - w[j, 2], dt, kr, roll * r_star,
-                )  # fmt: skip
+                limit = roll * r_star
+                wrx = w[i, 0] - w[j, 0]
+                wry = w[i, 1] - w[j, 1]
+                wrz = w[i, 2] - w[j, 2]
+                mx, my, mz = d_rolling_spring_torque(xi_in[e, 3], xi_in[e, 4], xi_in[e, 5], nx,
+                                                     ny, nz, wrx, wry, wrz, dt, kr, limit)  # fmt: skip
+                ii = d_rolling_inertia(mi, ri)
+                ij = d_rolling_inertia(mj, rj)
+                dmx, dmy, dmz = d_rolling_damping_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz,
+                                                         kr, ii * ij / (ii + ij), rolling_damping,
+                                                         limit)  # fmt: skip
                 roll = 0.0
             if mine:
                 contacts += 1
@@ -129,13 +144,13 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
                 ty += ai * cy
                 tz += ai * cz
                 mr += roll * ai
-                if rolling_spring:
+                if rolling_spring:  # M + M_d on i; M is history
                     xi_out[e, 3] = mx
                     xi_out[e, 4] = my
                     xi_out[e, 5] = mz
-                    tx += mx
-                    ty += my
-                    tz += mz
+                    tx += mx + dmx
+                    ty += my + dmy
+                    tz += mz + dmz
             else:
                 fx -= gx
                 fy -= gy
@@ -145,9 +160,9 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
                 tz += aj * cz
                 mr += roll * aj
                 if rolling_spring:
-                    tx -= mx
-                    ty -= my
-                    tz -= mz
+                    tx -= mx + dmx
+                    ty -= my + dmy
+                    tz -= mz + dmz
         force[p, 0] = fx
         force[p, 1] = fy
         force[p, 2] = fz
@@ -181,7 +196,7 @@ def pair_forces(p, nl, parameters, n_mat, dt, options, part) -> int:
         nl.delta0, nl.spring, nl.delta0_next, nl.spring_next, p["force"], p["torque"],
         p["rolling"], parameters, n_mat, dt, options.cohesion_code, options.normal_dashpot,
         options.limits_use_net_force, options.rolling_spring, options.tangential_mindlin,
-        p["active"], part,
+        p["active"], options.rolling_damping, part,
     )  # fmt: skip
     nl.swap_history()
     return blocks
