@@ -124,8 +124,24 @@ VARIANTS = {
         "soil": {"rolling_model": "C", "rolling_damping": 0.3},
         "bed": {"depth": 0.2, "fill_height": 0.72},
     },
-    "C-damped-wide": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"width": 0.8}},
-    "C-damped-long": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"length": 1.6}},
+    "C-damped-wide": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"width": 0.8}
+    },
+    "C-damped-long": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"length": 1.6}
+    },
+    "C-damped-elastic": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic"}
+    },
+    "loose-C-damped-elastic": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic"},
+        "test": {"fill_mode": "loose"},
+    },
+    "loose-C-damped-cohesionless": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_energy_density": 0.0,
+                 "adhesion_energy_density": 0.0},
+        "test": {"fill_mode": "loose"},
+    },
     "loose-C-half": {
         "soil": {"rolling_model": "C", "cohesion_version": "V2-half"},
         "test": {"fill_mode": "loose"},

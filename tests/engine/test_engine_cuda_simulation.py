@@ -299,7 +299,8 @@ def test_cuda_bed_preparation_gives_the_cpu_bed():
     from soilbin.experiments.bed import prepare_bed
 
     cfg = BedConfig(length=0.08, width=0.05, depth=0.03, particle_diameter=0.012,
-                    fill_height=0.08, settle_max_time=0.01, relax_time=0.004)  # fmt: skip
+                    fill_height=0.08, settle_max_time=0.01, relax_time=0.004,
+                    relax_max_time=0.004)  # fmt: skip
     cpu = prepare_bed(cfg, threads=1, progress=False)
     gpu = prepare_bed(cfg, threads=1, progress=False, engine={"backend": "cuda"})
     a_ids, b_ids = cpu.state["ids"], gpu.state["ids"]
@@ -332,13 +333,14 @@ def test_cuda_mindlin_spring_and_v2_half_cohesion_agree_with_the_cpu(bed):
 
 
 def test_cuda_type_a_rolling_without_its_limiter_agrees_with_the_cpu(bed):
-    options = ContactOptions(rolling_limiter=False)
+    options = ContactOptions(rolling_model="A", rolling_limiter=False)
     cpu, gpu = pair_of_runs(bed, lambda: plate_scene(bed), options=options)
     _step_both(cpu, gpu, 20)
     diff = relative_difference(cpu, gpu)
     assert diff["position"] < 1e-13 and diff["velocity"] < 1e-11, diff
     assert diff["angular_velocity"] < 1e-10, diff
-    limited = pair_of_runs(bed, lambda: plate_scene(bed))[1]
+    limited = pair_of_runs(bed, lambda: plate_scene(bed),
+                           options=ContactOptions(rolling_model="A"))[1]  # fmt: skip
     for _ in range(20):
         limited.step()
     assert relative_difference(limited, gpu)["angular_velocity"] > 1e-6

@@ -10,10 +10,10 @@ rest as a pile. Geometry: two open thin-walled :class:`~soilbin.engine.walls.Cyl
 Filling (``fill_mode``): a random (non-overlapping) fill at solid fraction
 ``fill_solid_fraction`` inside the pipe, then settled under gravity;
 
-- ``"trimmed"`` (the default before the calibration study): the fill is tall enough to settle above the fill height (1.15 × fill height ×
-  0.85 / solid fraction), and once settled every particle whose centre lies above
-  ``fill_height`` − d/2 is deleted — the kept column was compacted by the soil above it and by
-  the fall of a ~0.5 m fill;
+- ``"trimmed"`` (the default before the calibration study): the fill is tall enough to
+  settle above the fill height (1.15 × fill height × 0.85 / solid fraction), and once settled
+  every particle whose centre lies above ``fill_height`` − d/2 is deleted — the kept column
+  was compacted by the soil above it and by the fall of a ~0.5 m fill;
 - ``"loose"`` (default): the pipe holds only the particles of a ``fill_height`` column at
   ``loose_solid_fraction`` (a loose random packing, 0.55 by default), which are laid down
   gently — settled under a background drag ``loose_drag`` (1/s; terminal speed g/γ, 0.1 m/s by

@@ -123,8 +123,9 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
                 wrx = w[i, 0] - w[j, 0]
                 wry = w[i, 1] - w[j, 1]
                 wrz = w[i, 2] - w[j, 2]
-                mx, my, mz = d_rolling_spring_torque(xi_in[e, 3], xi_in[e, 4], xi_in[e, 5], nx,
-                                                     ny, nz, wrx, wry, wrz, dt, kr, limit)  # fmt: skip
+                mx, my, mz = d_rolling_spring_torque(
+                    xi_in[e, 3], xi_in[e, 4], xi_in[e, 5], nx, ny, nz, wrx, wry, wrz, dt, kr, limit
+                )
                 ii = d_rolling_inertia(mi, ri)
                 ij = d_rolling_inertia(mj, rj)
                 dmx, dmy, dmz = d_rolling_damping_torque(mx, my, mz, nx, ny, nz, wrx, wry, wrz,
