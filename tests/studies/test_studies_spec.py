@@ -111,7 +111,7 @@ def test_example_studies_expand_at_demo_and_paper_size(
     from soilbin.config import parse_scenario
 
     for suffix, length, diameter, values, counts in (
-        ("", 1.0, 0.012, demo, demo_counts), ("_paper", 2.0, 0.008, paper, paper_counts)
+        ("", 1.5, 0.012, demo, demo_counts), ("_paper", 2.0, 0.008, paper, paper_counts)
     ):  # fmt: skip
         study = load_study(EXAMPLES / f"{stem}{suffix}.toml")
         assert (len(study.runs), len(study.beds)) == counts
@@ -122,6 +122,15 @@ def test_example_studies_expand_at_demo_and_paper_size(
         assert study.baseline
         for run in study.runs:  # every run is a valid soil-bin scenario
             parse_scenario(run.scenario)
+
+
+def test_the_calibrated_paper_study_runs_on_the_soil_file_calibrate_wrote():
+    study = load_study(EXAMPLES / "compare_shanks_paper_calibrated.toml")
+    (bed,) = study.beds.values()
+    soil = bed.parameters["soil"]
+    assert soil["cohesion_version"] == "V2-elastic"  # what paper.toml calibrates with
+    assert soil["static_friction"] == pytest.approx(0.24215, abs=1e-5)
+    assert len(study.runs) == 2
 
 
 def test_example_sweeps_hold_the_other_setting_fixed():
