@@ -137,6 +137,23 @@ VARIANTS = {
         "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic"},
         "test": {"fill_mode": "loose"},
     },
+    "C-damped-elastic-dashpot": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic",
+                 "normal_dashpot": True},
+    },
+    "loose-C-damped-elastic-dashpot": {
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic",
+                 "normal_dashpot": True},
+        "test": {"fill_mode": "loose"},
+    },
+    **{
+        f"loose-C-damped-elastic{extra}-seed{seed}": {
+            "soil": {"rolling_model": "C", "rolling_damping": 0.3,
+                     "cohesion_version": "V2-elastic", "normal_dashpot": extra == "-dashpot"},
+            "test": {"fill_mode": "loose", "seed": seed},
+        }
+        for extra in ("", "-dashpot") for seed in (2, 3)
+    },
     "loose-C-damped-cohesionless": {
         "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_energy_density": 0.0,
                  "adhesion_energy_density": 0.0},
