@@ -37,6 +37,25 @@ def _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt, dam
         w[i, 2] = damping * (w[i, 2] + half_dt * (torque[i, 2] + rz) * inv_i)
 
 
+@njit(cache=True, inline="always")
+def _kick_drift(i, x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, half_dt,
+                x_build, kicks, damping, limiter, moving):  # fmt: skip
+    """Particle *i*'s part of :func:`kick_drift`: when *moving*, *kicks* half kicks over
+    *half_dt* (s) and the drift over *dt* (s); returns its squared displacement since the last
+    neighbour-list build (m²)."""
+    if moving:
+        for _ in range(kicks):
+            _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt, damping,
+                  limiter)  # fmt: skip
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        x[i, 2] += dt * v[i, 2]
+    dx = x[i, 0] - x_build[i, 0]
+    dy = x[i, 1] - x_build[i, 1]
+    dz = x[i, 2] - x_build[i, 2]
+    return dx * dx + dy * dy + dz * dz
+
+
 @njit(parallel=True, cache=True)
 def half_kick(
     v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt, damping=1.0, active=None,
@@ -86,17 +105,9 @@ def kick_drift(
     for c in prange(nchunks):
         m = 0.0
         for i in range(c * size, min(n, (c + 1) * size)):
-            if active is None or active[i]:
-                for _ in range(kicks):
-                    _kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt,
-                          damping, limiter)  # fmt: skip
-                x[i, 0] += dt * v[i, 0]
-                x[i, 1] += dt * v[i, 1]
-                x[i, 2] += dt * v[i, 2]
-            dx = x[i, 0] - x_build[i, 0]
-            dy = x[i, 1] - x_build[i, 1]
-            dz = x[i, 2] - x_build[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
+            d2 = _kick_drift(i, x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt,
+                             half_dt, x_build, kicks, damping, limiter,
+                             active is None or active[i])  # fmt: skip
             if d2 > m or d2 != d2:  # a NaN sticks, so the caller sees a broken state
                 m = d2
             force[i, 0] = 0.0

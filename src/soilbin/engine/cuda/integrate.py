@@ -10,9 +10,10 @@ from numba import cuda, float64
 
 from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import THREADS
-from soilbin.engine.integrate import _kick
+from soilbin.engine.integrate import _kick, _kick_drift
 
 d_kick = device(_kick)
+d_kick_drift = device(_kick_drift)
 
 
 @cuda.jit
@@ -25,17 +26,8 @@ def kick_drift(x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt, x_b
     half_dt = 0.5 * dt
     m = 0.0
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        if active[i]:
-            for _ in range(kicks):
-                d_kick(i, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt,
-                       damping, limiter)  # fmt: skip
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
-            x[i, 2] += dt * v[i, 2]
-        dx = x[i, 0] - x_build[i, 0]
-        dy = x[i, 1] - x_build[i, 1]
-        dz = x[i, 2] - x_build[i, 2]
-        d2 = dx * dx + dy * dy + dz * dz
+        d2 = d_kick_drift(i, x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt,
+                          half_dt, x_build, kicks, damping, limiter, active[i])  # fmt: skip
         if d2 > m or d2 != d2:  # a NaN sticks, so the caller sees a broken state
             m = d2
     sh[cuda.threadIdx.x] = m
