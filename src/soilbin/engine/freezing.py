@@ -91,6 +91,27 @@ def inside_boxes(position, radius, boxes) -> np.ndarray:
     return hit
 
 
+@njit(cache=True, inline="always")
+def _wake_pair(x, v, radius, active, i, j, speed2):
+    """Wake particles *i* and *j* when one is frozen, they touch, and the moving one is faster
+    than √speed2 (m/s); returns whether they woke."""
+    if active[i] == active[j]:
+        return False
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    reach = radius[i] + radius[j]
+    if dx * dx + dy * dy + dz * dz >= reach * reach:
+        return False
+    mover = i if active[i] else j
+    s2 = v[mover, 0] ** 2 + v[mover, 1] ** 2 + v[mover, 2] ** 2
+    if s2 > speed2:
+        active[i] = True
+        active[j] = True
+        return True
+    return False
+
+
 @njit(parallel=True, cache=True)
 def wake_touched(x, v, radius, start, nbr, active, speed2):
     """Wake the frozen particles touching a moving particle faster than √speed2 (m/s); return
@@ -109,23 +130,7 @@ def wake_touched(x, v, radius, start, nbr, active, speed2):
     woke = np.zeros(n, np.int64)
     for i in prange(n):
         for e in range(start[i], start[i + 1]):
-            j = np.int64(nbr[e])
-            if active[i] == active[j]:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
-            reach = radius[i] + radius[j]
-            if dx * dx + dy * dy + dz * dz >= reach * reach:
-                continue
-            mover = j
-            if active[i]:
-                mover = np.int64(i)
-            s2 = v[mover, 0] ** 2 + v[mover, 1] ** 2 + v[mover, 2] ** 2
-            if s2 > speed2:
-                active[i] = True
-                active[j] = True
-                woke[i] += 1
+            woke[i] += _wake_pair(x, v, radius, active, np.int64(i), np.int64(nbr[e]), speed2)
     return woke.sum()
 
 
@@ -145,18 +150,25 @@ def fall_asleep(v, w, radius, active, near, resting, speed2, checks):
     ([False, True], [0, 0])
     """
     for i in prange(v.shape[0]):
-        if not active[i]:
-            continue
-        r = radius[i]
-        s2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
-        s2 += (w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2) * r * r
-        if near[i] or s2 >= speed2:
-            resting[i] = 0
-            continue
-        resting[i] += 1
-        if resting[i] >= checks:
-            resting[i] = 0
-            active[i] = False
-            for k in range(3):
-                v[i, k] = 0.0
-                w[i, k] = 0.0
+        _rest_check(i, v, w, radius, active, near, resting, speed2, checks)
+
+
+@njit(cache=True, inline="always")
+def _rest_check(i, v, w, radius, active, near, resting, speed2, checks):
+    """Particle *i*'s part of :func:`fall_asleep`: count its check at rest, or start again, and
+    freeze it at rest after *checks* of them."""
+    if not active[i]:
+        return
+    r = radius[i]
+    s2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
+    s2 += (w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2) * r * r
+    if near[i] or s2 >= speed2:
+        resting[i] = 0
+        return
+    resting[i] += 1
+    if resting[i] >= checks:
+        resting[i] = 0
+        active[i] = False
+        for k in range(3):
+            v[i, k] = 0.0
+            w[i, k] = 0.0

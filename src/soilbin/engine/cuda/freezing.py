@@ -16,6 +16,12 @@ from __future__ import annotations
 
 from numba import cuda
 
+from soilbin.engine.cuda.laws import device
+from soilbin.engine.freezing import _rest_check, _wake_pair
+
+d_wake_pair = device(_wake_pair)
+d_rest_check = device(_rest_check)
+
 
 @cuda.jit(device=True, inline="always")
 def _inside(x, radius, boxes, i):
@@ -57,22 +63,7 @@ def wake_touched(x, v, radius, start, nbr, active, speed2):
     frozen particles touching a moving particle faster than √speed2 (m/s)."""
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
         for e in range(start[i], start[i + 1]):
-            j = nbr[e]
-            if active[i] == active[j]:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
-            reach = radius[i] + radius[j]
-            if dx * dx + dy * dy + dz * dz >= reach * reach:
-                continue
-            mover = j
-            if active[i]:
-                mover = i
-            s2 = v[mover, 0] ** 2 + v[mover, 1] ** 2 + v[mover, 2] ** 2
-            if s2 > speed2:
-                active[i] = True
-                active[j] = True
+            d_wake_pair(x, v, radius, active, i, nbr[e], speed2)
 
 
 @cuda.jit
@@ -81,18 +72,4 @@ def fall_asleep(v, w, radius, active, near, resting, speed2, checks):
     away from the watched geometries slower than √speed2 (m/s, spin × radius included) for
     *checks* consecutive checks freezes, at rest."""
     for i in range(cuda.grid(1), v.shape[0], cuda.gridsize(1)):
-        if not active[i]:
-            continue
-        r = radius[i]
-        s2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
-        s2 += (w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2) * r * r
-        if near[i] or s2 >= speed2:
-            resting[i] = 0
-            continue
-        resting[i] += 1
-        if resting[i] >= checks:
-            resting[i] = 0
-            active[i] = False
-            for k in range(3):
-                v[i, k] = 0.0
-                w[i, k] = 0.0
+        d_rest_check(i, v, w, radius, active, near, resting, speed2, checks)
