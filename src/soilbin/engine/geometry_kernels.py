@@ -22,6 +22,8 @@ edge/vertex contacts act only on centres in front of the face.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -204,6 +206,182 @@ def _add_candidate(
     return m + 1
 
 
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _gather_candidates(
+    idx, px, py, pz, ri, bcap, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius,
+    cyl_len, cyl_geom, tri, tri_normal, tri_geom, tri_start, tri_items, bkey, bg, bface, bq, bn,
+    bd,
+):  # fmt: skip
+    """The contacts of a particle of radius *ri* (m) centred at (*px*, *py*, *pz*) (m) with the
+    planes, the cylinders and its candidate triangles (near particle *idx*), gathered into the
+    buffers by :func:`_add_candidate`; returns how many there are (more than *bcap*: some did
+    not fit)."""
+    m = 0
+    for p in range(plane_pt.shape[0]):
+        dist = (
+            (px - plane_pt[p, 0]) * plane_n[p, 0]
+            + (py - plane_pt[p, 1]) * plane_n[p, 1]
+            + (pz - plane_pt[p, 2]) * plane_n[p, 2]
+        )
+        if -ri < dist < ri:
+            m = _add_candidate(
+                m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
+                py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
+                -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+    for q in range(cyl_base.shape[0]):
+        rx = px - cyl_base[q, 0]
+        ry = py - cyl_base[q, 1]
+        rz = pz - cyl_base[q, 2]
+        along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+        if along < 0.0 or along > cyl_len[q]:
+            continue
+        ux = rx - along * cyl_axis[q, 0]
+        uy = ry - along * cyl_axis[q, 1]
+        uz = rz - along * cyl_axis[q, 2]
+        rr = math.sqrt(ux * ux + uy * uy + uz * uz)
+        gap = cyl_radius[q] - rr
+        if rr == 0.0 or abs(gap) >= ri:
+            continue
+        sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
+        m = _add_candidate(
+            m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
+            py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
+            sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
+        )  # fmt: skip
+    for s in range(tri_start[idx], tri_start[idx + 1]):
+        t = tri_items[s]
+        fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
+        sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
+              + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
+        if sd >= ri or sd <= -ri:
+            continue
+        qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
+        if region == 0:
+            m = _add_candidate(
+                m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
+                -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+            continue
+        if sd <= 0.0:
+            continue
+        ex, ey, ez = qx - px, qy - py, qz - pz
+        d2 = ex * ex + ey * ey + ez * ez
+        if d2 >= ri * ri or d2 == 0.0:
+            continue
+        dist = math.sqrt(d2)
+        m = _add_candidate(
+            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
+            ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
+        )  # fmt: skip
+    return m
+
+
+@njit(cache=True, inline="always")
+def _apply_face_priority(m, bcap, bkey, bg, bface, bd):
+    """Drop (overlap −1) the edge/vertex contacts of a mesh that has a face contact here, when
+    all *m* contacts fit the buffers; returns how many contacts are kept (0 when they do not
+    fit)."""
+    keep = 0
+    if m <= bcap:
+        for s in range(m):
+            if not _has_priority(s, m, bface, bg, bkey):
+                bd[s] = -1.0  # dropped (overlaps are positive)
+            keep += bd[s] > 0.0
+    return keep
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _geometry_contact(
+    s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, row, count, v, w, mass,
+    force, torque, mroll, geom_vel, geom_omega, geom_center, pair, dt, model,
+):  # fmt: skip
+    """Contact *s* of the buffers between particle *i* (radius *ri*, m) and geometry *g*: its
+    history from history row *row* (*count* slots held), its force and torque added to the
+    particle, its new history into slot *kept* of ``nkey``, ``nd0``, ``nxi``. *pair*: the
+    material pair's ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``; *model*:
+    ``(coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)``. Returns the
+    force on the particle (N) and the torque on the geometry about its reference point (N·m).
+    """
+    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = pair
+    coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping = model
+    d0 = 0.0
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    rmx = 0.0
+    rmy = 0.0
+    rmz = 0.0
+    for u in range(count):
+        if wkey[row, u] == bkey[s]:
+            d0 = wd0[row, u]
+            sx = wxi[row, u, 0]
+            sy = wxi[row, u, 1]
+            sz = wxi[row, u, 2]
+            if rolling_spring:
+                rmx = wxi[row, u, 3]
+                rmy = wxi[row, u, 4]
+                rmz = wxi[row, u, 5]
+            break
+    nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
+    delta = bd[s]
+    arm = ri - delta
+    ox = bq[s, 0] - geom_center[g, 0]
+    oy = bq[s, 1] - geom_center[g, 1]
+    oz = bq[s, 2] - geom_center[g, 2]
+    gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
+    gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
+    gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
+    vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
+    vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
+    vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
+    fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
+        delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri, k1r, inv_e2, ktf,
+        damp, mu_s, coh, g_star, dt, coh_version, dashpot, use_net, mindlin,
+    )  # fmt: skip
+    nkey[kept] = bkey[s]
+    nd0[kept] = d0
+    nxi[kept, 0] = sx
+    nxi[kept, 1] = sy
+    nxi[kept, 2] = sz
+    fx = -fnet * nx + ftx
+    fy = -fnet * ny + fty
+    fz = -fnet * nz + ftz
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[i, 2] += fz
+    torque[i, 0] += arm * (ny * ftz - nz * fty)
+    torque[i, 1] += arm * (nz * ftx - nx * ftz)
+    torque[i, 2] += arm * (nx * fty - ny * ftx)
+    tgx = -(oy * fz - oz * fy)
+    tgy = -(oz * fx - ox * fz)
+    tgz = -(ox * fy - oy * fx)
+    if rolling_spring:  # type C: R_r = R_i against geometry
+        kr = 2.25 * k1r * ri * mu_r**2 * ri * ri
+        limit = mu_r * ri * flim
+        wrx = w[i, 0] - geom_omega[g, 0]
+        wry = w[i, 1] - geom_omega[g, 1]
+        wrz = w[i, 2] - geom_omega[g, 2]
+        rmx, rmy, rmz = rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, dt, kr,
+                                              limit)  # fmt: skip
+        nxi[kept, 3] = rmx
+        nxi[kept, 4] = rmy
+        nxi[kept, 5] = rmz
+        dmx, dmy, dmz = rolling_damping_torque(
+            rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr, rolling_inertia(mass[i], ri),
+            rolling_damping, limit,
+        )  # fmt: skip
+        torque[i, 0] += rmx + dmx
+        torque[i, 1] += rmy + dmy
+        torque[i, 2] += rmz + dmz
+        tgx -= rmx + dmx
+        tgy -= rmy + dmy
+        tgz -= rmz + dmz
+    else:
+        mroll[i] += mu_r * flim * arm
+    return fx, fy, fz, tgx, tgy, tgz
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
 def geometry_forces(
     todo, near, active, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi,
@@ -235,6 +413,7 @@ def geometry_forces(
     nchunks = max(1, min(64, n // 64))
     size = (n + nchunks - 1) // nchunks
     skipped = np.zeros(nchunks, np.int64)
+    model = (coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)
     for c in prange(nchunks):
         bkey = np.empty(bcap, np.int64)
         bg = np.empty(bcap, np.int64)
@@ -253,71 +432,12 @@ def geometry_forces(
                 continue
             ri = radius[i]
             px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-            m = 0
-            for p in range(plane_pt.shape[0]):
-                dist = (
-                    (px - plane_pt[p, 0]) * plane_n[p, 0]
-                    + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                    + (pz - plane_pt[p, 2]) * plane_n[p, 2]
-                )
-                if -ri < dist < ri:
-                    m = _add_candidate(
-                        m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
-                        py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
-                        -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
-                    )  # fmt: skip
-            for q in range(cyl_base.shape[0]):
-                rx = px - cyl_base[q, 0]
-                ry = py - cyl_base[q, 1]
-                rz = pz - cyl_base[q, 2]
-                along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-                if along < 0.0 or along > cyl_len[q]:
-                    continue
-                ux = rx - along * cyl_axis[q, 0]
-                uy = ry - along * cyl_axis[q, 1]
-                uz = rz - along * cyl_axis[q, 2]
-                rr = np.sqrt(ux * ux + uy * uy + uz * uz)
-                gap = cyl_radius[q] - rr
-                if rr == 0.0 or abs(gap) >= ri:
-                    continue
-                sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
-                m = _add_candidate(
-                    m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
-                    py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
-                    sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-            for s in range(tri_start[idx], tri_start[idx + 1]):
-                t = tri_items[s]
-                fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
-                sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
-                      + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
-                if sd >= ri or sd <= -ri:
-                    continue
-                qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
-                if region == 0:
-                    m = _add_candidate(
-                        m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
-                        -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
-                    )  # fmt: skip
-                    continue
-                if sd <= 0.0:
-                    continue
-                ex, ey, ez = qx - px, qy - py, qz - pz
-                d2 = ex * ex + ey * ey + ez * ez
-                if d2 >= ri * ri or d2 == 0.0:
-                    continue
-                dist = np.sqrt(d2)
-                m = _add_candidate(
-                    m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
-                    ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-            # face priority: drop edge/vertex contacts of a mesh that has a face contact here
-            keep = 0
-            if m <= bcap:
-                for s in range(m):
-                    if not _has_priority(s, m, bface, bg, bkey):
-                        bd[s] = -1.0  # dropped (overlaps are positive)
-                    keep += bd[s] > 0.0
+            m = _gather_candidates(
+                idx, px, py, pz, ri, bcap, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis,
+                cyl_radius, cyl_len, cyl_geom, tri, tri_normal, tri_geom, tri_start, tri_items,
+                bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+            keep = _apply_face_priority(m, bcap, bkey, bg, bface, bd)
             if m > bcap or keep > cap:  # the slots are too few: leave it for a wider pass
                 overflow[idx] = max(m, keep)
                 skipped[c] += 1
@@ -327,83 +447,15 @@ def geometry_forces(
                 if bd[s] < 0.0:
                     continue
                 g = bg[s]
-                d0 = 0.0
-                sx = 0.0
-                sy = 0.0
-                sz = 0.0
-                rmx = 0.0
-                rmy = 0.0
-                rmz = 0.0
-                for u in range(wcount[idx]):
-                    if wkey[idx, u] == bkey[s]:
-                        d0 = wd0[idx, u]
-                        sx = wxi[idx, u, 0]
-                        sy = wxi[idx, u, 1]
-                        sz = wxi[idx, u, 2]
-                        if rolling_spring:
-                            rmx = wxi[idx, u, 3]
-                            rmy = wxi[idx, u, 4]
-                            rmz = wxi[idx, u, 5]
-                        break
-                nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
-                delta = bd[s]
-                arm = ri - delta
-                ox = bq[s, 0] - geom_center[g, 0]
-                oy = bq[s, 1] - geom_center[g, 1]
-                oz = bq[s, 2] - geom_center[g, 2]
-                gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
-                gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
-                gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
-                vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
-                vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
-                vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
                 a_ = material[i]
                 b_ = geom_mat[g]
-                fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
-                    delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri,
-                    k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
-                    coh[a_, b_], g_star[a_, b_], dt, coh_version, dashpot, use_net, mindlin,
+                pair = (k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
+                        mu_r[a_, b_], coh[a_, b_], g_star[a_, b_])  # fmt: skip
+                fx, fy, fz, tgx, tgy, tgz = _geometry_contact(
+                    s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, idx,
+                    wcount[idx], v, w, mass, force, torque, mroll, geom_vel, geom_omega,
+                    geom_center, pair, dt, model,
                 )  # fmt: skip
-                nkey[kept] = bkey[s]
-                nd0[kept] = d0
-                nxi[kept, 0] = sx
-                nxi[kept, 1] = sy
-                nxi[kept, 2] = sz
-                fx = -fnet * nx + ftx
-                fy = -fnet * ny + fty
-                fz = -fnet * nz + ftz
-                force[i, 0] += fx
-                force[i, 1] += fy
-                force[i, 2] += fz
-                torque[i, 0] += arm * (ny * ftz - nz * fty)
-                torque[i, 1] += arm * (nz * ftx - nx * ftz)
-                torque[i, 2] += arm * (nx * fty - ny * ftx)
-                tgx = -(oy * fz - oz * fy)
-                tgy = -(oz * fx - ox * fz)
-                tgz = -(ox * fy - oy * fx)
-                if rolling_spring:  # type C: R_r = R_i against geometry
-                    kr = 2.25 * k1r[a_, b_] * ri * mu_r[a_, b_] ** 2 * ri * ri
-                    limit = mu_r[a_, b_] * ri * flim
-                    wrx = w[i, 0] - geom_omega[g, 0]
-                    wry = w[i, 1] - geom_omega[g, 1]
-                    wrz = w[i, 2] - geom_omega[g, 2]
-                    rmx, rmy, rmz = rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry,
-                                                          wrz, dt, kr, limit)  # fmt: skip
-                    nxi[kept, 3] = rmx
-                    nxi[kept, 4] = rmy
-                    nxi[kept, 5] = rmz
-                    dmx, dmy, dmz = rolling_damping_torque(
-                        rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr,
-                        rolling_inertia(mass[i], ri), rolling_damping, limit,
-                    )  # fmt: skip
-                    torque[i, 0] += rmx + dmx
-                    torque[i, 1] += rmy + dmy
-                    torque[i, 2] += rmz + dmz
-                    tgx -= rmx + dmx
-                    tgy -= rmy + dmy
-                    tgz -= rmz + dmz
-                else:
-                    mroll[i] += mu_r[a_, b_] * flim * arm
                 contrib[idx, kept, 0] = -fx
                 contrib[idx, kept, 1] = -fy
                 contrib[idx, kept, 2] = -fz

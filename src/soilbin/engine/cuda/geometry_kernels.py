@@ -3,7 +3,9 @@
 They port the loops of :mod:`soilbin.engine.geometry_kernels` (near particles, candidate
 triangles, contact forces with face priority and same-plane merging, history matched by
 feature key) one particle per thread, with the CPU's own device-compiled helpers
-(``closest_point_on_triangle``, ``_add_candidate``) and laws. Differences, all bookkeeping:
+(``closest_point_on_triangle``; per particle ``_gather_candidates`` and
+``_apply_face_priority``, per contact ``_geometry_contact``) and laws. Differences, all
+bookkeeping:
 
 - the history slots live per particle (N, capacity) rather than per near particle, so a
   rebuild reorders them with the particles and nothing moves when the near set changes (a
@@ -25,20 +27,20 @@ import math
 
 from numba import cuda, float64, int64
 
-from soilbin.engine.cuda.laws import (
-    d_add_candidate,
-    d_closest_point_on_triangle,
-    d_has_priority,
-    d_rolling_damping_torque,
-    d_rolling_inertia,
-    d_rolling_spring_torque,
-    d_soil_contact,
-)
+from soilbin.engine.cuda.laws import d_closest_point_on_triangle, device
 from soilbin.engine.cuda.runtime import THREADS
-from soilbin.engine.geometry_kernels import KEY_CYLINDER, KEY_PLANE, KEY_TRIANGLE
+from soilbin.engine.geometry_kernels import (
+    _apply_face_priority,
+    _gather_candidates,
+    _geometry_contact,
+)
 
 MAX_SLOTS = 16  # geometry contacts one particle may hold on the device
 _BCAP = 2 * MAX_SLOTS
+
+d_gather_candidates = device(_gather_candidates)
+d_apply_face_priority = device(_apply_face_priority)
+d_geometry_contact = device(_geometry_contact)
 GROUP = 32  # near particles (then groups) summed per thread in the geometry force reduction
 N_RECORD = 7  # per contact slot: force on the geometry (3), its torque (3), geometry index
 
@@ -186,6 +188,7 @@ def geometry_forces(
     nkey = cuda.local.array(MAX_SLOTS, int64)
     nd0 = cuda.local.array(MAX_SLOTS, float64)
     nxi = cuda.local.array((MAX_SLOTS, 6), float64)
+    model = (coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)
     worst = 0
     for idx in range(cuda.grid(1), near.shape[0], cuda.gridsize(1)):
         if redo and overflow[idx] == 0:
@@ -197,72 +200,12 @@ def geometry_forces(
             continue
         ri = radius[i]
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-        m = 0
-        for p in range(plane_pt.shape[0]):
-            dist = (
-                (px - plane_pt[p, 0]) * plane_n[p, 0]
-                + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                + (pz - plane_pt[p, 2]) * plane_n[p, 2]
-            )
-            if -ri < dist < ri:
-                m = d_add_candidate(
-                    m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
-                    py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
-                    -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-        for q in range(cyl_base.shape[0]):
-            rx = px - cyl_base[q, 0]
-            ry = py - cyl_base[q, 1]
-            rz = pz - cyl_base[q, 2]
-            along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-            if along < 0.0 or along > cyl_len[q]:
-                continue
-            ux = rx - along * cyl_axis[q, 0]
-            uy = ry - along * cyl_axis[q, 1]
-            uz = rz - along * cyl_axis[q, 2]
-            rr = math.sqrt(ux * ux + uy * uy + uz * uz)
-            gap = cyl_radius[q] - rr
-            if rr == 0.0 or abs(gap) >= ri:
-                continue
-            sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
-            m = d_add_candidate(
-                m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
-                py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
-                sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
-            )  # fmt: skip
-        for s in range(tri_start[idx], tri_start[idx + 1]):
-            t = tri_items[s]
-            fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
-            sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
-                  + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
-            if sd >= ri or sd <= -ri:
-                continue
-            qx, qy, qz, region = d_closest_point_on_triangle(px, py, pz, tri[t])
-            if region == 0:
-                m = d_add_candidate(
-                    m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
-                    -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-                continue
-            if sd <= 0.0:
-                continue
-            ex, ey, ez = qx - px, qy - py, qz - pz
-            d2 = ex * ex + ey * ey + ez * ez
-            if d2 >= ri * ri or d2 == 0.0:
-                continue
-            dist = math.sqrt(d2)
-            m = d_add_candidate(
-                m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
-                ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
-            )  # fmt: skip
-        # face priority: drop edge/vertex contacts of a mesh that has a face contact here
-        keep = 0
-        if m <= bcap:
-            for s in range(m):
-                if not d_has_priority(s, m, bface, bg, bkey):
-                    bd[s] = -1.0  # dropped (overlaps are positive)
-                if bd[s] > 0.0:
-                    keep += 1
+        m = d_gather_candidates(
+            idx, px, py, pz, ri, bcap, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis,
+            cyl_radius, cyl_len, cyl_geom, tri, tri_normal, tri_geom, tri_start, tri_items, bkey,
+            bg, bface, bq, bn, bd,
+        )  # fmt: skip
+        keep = d_apply_face_priority(m, bcap, bkey, bg, bface, bd)
         if m > bcap or keep > cap:  # the slots are too few: leave it for a wider pass
             need = max(m, keep)
             overflow[idx] = need
@@ -274,85 +217,15 @@ def geometry_forces(
             if bd[s] < 0.0:
                 continue
             g = bg[s]
-            d0 = 0.0
-            sx = 0.0
-            sy = 0.0
-            sz = 0.0
-            rmx = 0.0
-            rmy = 0.0
-            rmz = 0.0
-            for u in range(wcount[i]):
-                if wkey[i, u] == bkey[s]:
-                    d0 = wd0[i, u]
-                    sx = wxi[i, u, 0]
-                    sy = wxi[i, u, 1]
-                    sz = wxi[i, u, 2]
-                    if rolling_spring:
-                        rmx = wxi[i, u, 3]
-                        rmy = wxi[i, u, 4]
-                        rmz = wxi[i, u, 5]
-                    break
-            nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
-            delta = bd[s]
-            arm = ri - delta
-            ox = bq[s, 0] - geom_center[g, 0]
-            oy = bq[s, 1] - geom_center[g, 1]
-            oz = bq[s, 2] - geom_center[g, 2]
-            gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
-            gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
-            gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
-            vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
-            vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
-            vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
             a_ = material[i]
             b_ = geom_mat[g]
-            fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = d_soil_contact(
-                delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri,
-                tables[0, a_, b_], tables[1, a_, b_], tables[2, a_, b_], tables[3, a_, b_],
-                tables[4, a_, b_], tables[6, a_, b_], tables[7, a_, b_], dt, coh_version,
-                dashpot, use_net, mindlin,
+            pair = (tables[0, a_, b_], tables[1, a_, b_], tables[2, a_, b_], tables[3, a_, b_],
+                    tables[4, a_, b_], tables[5, a_, b_], tables[6, a_, b_], tables[7, a_, b_])
+            fx, fy, fz, tgx, tgy, tgz = d_geometry_contact(
+                s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, i,
+                wcount[i], v, w, mass, force, torque, mroll, geom_vel, geom_omega, geom_center,
+                pair, dt, model,
             )  # fmt: skip
-            nkey[kept] = bkey[s]
-            nd0[kept] = d0
-            nxi[kept, 0] = sx
-            nxi[kept, 1] = sy
-            nxi[kept, 2] = sz
-            fx = -fnet * nx + ftx
-            fy = -fnet * ny + fty
-            fz = -fnet * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            torque[i, 0] += arm * (ny * ftz - nz * fty)
-            torque[i, 1] += arm * (nz * ftx - nx * ftz)
-            torque[i, 2] += arm * (nx * fty - ny * ftx)
-            tgx = -(oy * fz - oz * fy)
-            tgy = -(oz * fx - ox * fz)
-            tgz = -(ox * fy - oy * fx)
-            mu_r = tables[5, a_, b_]
-            if rolling_spring:  # type C: R_r = R_i against geometry
-                kr = 2.25 * tables[0, a_, b_] * ri * mu_r**2 * ri * ri
-                limit = mu_r * ri * flim
-                wrx = w[i, 0] - geom_omega[g, 0]
-                wry = w[i, 1] - geom_omega[g, 1]
-                wrz = w[i, 2] - geom_omega[g, 2]
-                rmx, rmy, rmz = d_rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz,
-                                                        dt, kr, limit)  # fmt: skip
-                nxi[kept, 3] = rmx
-                nxi[kept, 4] = rmy
-                nxi[kept, 5] = rmz
-                dmx, dmy, dmz = d_rolling_damping_torque(
-                    rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr, d_rolling_inertia(mass[i], ri),
-                    rolling_damping, limit,
-                )  # fmt: skip
-                torque[i, 0] += rmx + dmx
-                torque[i, 1] += rmy + dmy
-                torque[i, 2] += rmz + dmz
-                tgx -= rmx + dmx
-                tgy -= rmy + dmy
-                tgz -= rmz + dmz
-            else:
-                mroll[i] += mu_r * flim * arm
             rec[idx, kept, 0] = -fx
             rec[idx, kept, 1] = -fy
             rec[idx, kept, 2] = -fz

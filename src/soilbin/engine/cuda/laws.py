@@ -16,11 +16,7 @@ import types
 
 from numba import cuda
 
-from soilbin.engine.geometry_kernels import (
-    _add_candidate,
-    _has_priority,
-    closest_point_on_triangle,
-)
+from soilbin.engine.geometry_kernels import closest_point_on_triangle
 from soilbin.engine.laws.contact import soil_contact
 from soilbin.engine.laws.rolling import (
     apply_rolling_resistance,
@@ -65,5 +61,3 @@ d_rolling_damping_torque = device(rolling_damping_torque)
 d_rolling_inertia = device(rolling_inertia)
 d_apply_rolling_resistance = device(apply_rolling_resistance)
 d_closest_point_on_triangle = device(closest_point_on_triangle)
-d_add_candidate = device(_add_candidate)
-d_has_priority = device(_has_priority)
