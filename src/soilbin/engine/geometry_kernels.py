@@ -456,21 +456,35 @@ def geometry_forces(
                     wcount[idx], v, w, mass, force, torque, mroll, geom_vel, geom_omega,
                     geom_center, pair, dt, model,
                 )  # fmt: skip
-                contrib[idx, kept, 0] = -fx
-                contrib[idx, kept, 1] = -fy
-                contrib[idx, kept, 2] = -fz
-                contrib[idx, kept, 3] = tgx
-                contrib[idx, kept, 4] = tgy
-                contrib[idx, kept, 5] = tgz
-                contrib[idx, kept, 6] = g
+                _record_load(contrib, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
                 kept += 1
-            for u in range(kept):
-                wkey[idx, u] = nkey[u]
-                wd0[idx, u] = nd0[u]
-                for q in range(wxi.shape[2]):
-                    wxi[idx, u, q] = nxi[u, q]
-            wcount[idx] = kept
+            _store_history(wkey, wd0, wxi, wcount, idx, nkey, nd0, nxi, kept)
     return skipped.sum()
+
+
+@njit(cache=True, inline="always")
+def _record_load(out, k, slot, g, fx, fy, fz, tgx, tgy, tgz):
+    """Record in ``out[k, slot]`` a contact's load on geometry *g*: the reaction of the force
+    (*fx*, *fy*, *fz*) on the particle (N), the torque about the geometry's reference point
+    (N·m), and *g*."""
+    out[k, slot, 0] = -fx
+    out[k, slot, 1] = -fy
+    out[k, slot, 2] = -fz
+    out[k, slot, 3] = tgx
+    out[k, slot, 4] = tgy
+    out[k, slot, 5] = tgz
+    out[k, slot, 6] = g
+
+
+@njit(cache=True, inline="always")
+def _store_history(wkey, wd0, wxi, wcount, row, nkey, nd0, nxi, kept):
+    """Make the *kept* new contacts (``nkey``, ``nd0``, ``nxi``) history row *row*."""
+    for u in range(kept):
+        wkey[row, u] = nkey[u]
+        wd0[row, u] = nd0[u]
+        for q in range(wxi.shape[2]):
+            wxi[row, u, q] = nxi[u, q]
+    wcount[row] = kept
 
 
 @njit(cache=True, inline="always")
@@ -537,38 +551,67 @@ def near_geometry(
     out = np.zeros(n, np.bool_)
     for i in prange(n):
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-        hit = False
-        for p in range(plane_pt.shape[0]):
-            reach = radius[i] + plane_margin[p]
-            dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                    + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
-            if -reach < dist < reach:
-                hit = True
-        for q in range(cyl_base.shape[0]):
-            rx = px - cyl_base[q, 0]
-            ry = py - cyl_base[q, 1]
-            rz = pz - cyl_base[q, 2]
-            along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-            if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
-                continue
-            ux = rx - along * cyl_axis[q, 0]
-            uy = ry - along * cyl_axis[q, 1]
-            uz = rz - along * cyl_axis[q, 2]
-            gap = abs(cyl_radius[q] - np.sqrt(ux * ux + uy * uy + uz * uz))
-            if gap < radius[i] + cyl_margin[q]:
-                hit = True
-        ci = int((px - grid_lo[0]) / grid_cell)
-        cj = int((py - grid_lo[1]) / grid_cell)
-        ck = int((pz - grid_lo[2]) / grid_cell)
-        if (
-            px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
-            and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
-        ):  # fmt: skip
-            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
-            if grid_start[cell + 1] > grid_start[cell]:
-                hit = True
+        hit = _near_walls(px, py, pz, radius[i], plane_margin, plane_pt, plane_n, cyl_margin,
+                          cyl_base, cyl_axis, cyl_radius, cyl_len)  # fmt: skip
+        cell = _grid_cell(px, py, pz, grid_lo[0], grid_lo[1], grid_lo[2], grid_cell,
+                          grid_dims[0], grid_dims[1], grid_dims[2])  # fmt: skip
+        if cell >= 0 and grid_start[cell + 1] > grid_start[cell]:
+            hit = True
         out[i] = hit
     return out
+
+
+@njit(cache=True, inline="always")
+def _near_walls(px, py, pz, r, plane_margin, plane_pt, plane_n, cyl_margin, cyl_base, cyl_axis,
+                cyl_radius, cyl_len):  # fmt: skip
+    """Is a particle of radius *r* (m) centred at (*px*, *py*, *pz*) (m) within its radius and
+    the margin of some plane or cylinder wall (see :func:`near_geometry`)?"""
+    hit = False
+    for p in range(plane_pt.shape[0]):
+        reach = r + plane_margin[p]
+        dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
+                + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
+        if -reach < dist < reach:
+            hit = True
+    for q in range(cyl_base.shape[0]):
+        rx = px - cyl_base[q, 0]
+        ry = py - cyl_base[q, 1]
+        rz = pz - cyl_base[q, 2]
+        along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+        if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
+            continue
+        ux = rx - along * cyl_axis[q, 0]
+        uy = ry - along * cyl_axis[q, 1]
+        uz = rz - along * cyl_axis[q, 2]
+        gap = abs(cyl_radius[q] - math.sqrt(ux * ux + uy * uy + uz * uz))
+        if gap < r + cyl_margin[q]:
+            hit = True
+    return hit
+
+
+@njit(cache=True, inline="always")
+def _grid_cell(px, py, pz, lo0, lo1, lo2, grid_cell, dim0, dim1, dim2):
+    """Index of the triangle grid's cell (lowest corner *lo0*, *lo1*, *lo2*, cells *grid_cell*
+    m wide, *dim0* × *dim1* × *dim2* of them) holding the point (*px*, *py*, *pz*) (m); −1
+    outside the grid."""
+    ci = int((px - lo0) / grid_cell)
+    cj = int((py - lo1) / grid_cell)
+    ck = int((pz - lo2) / grid_cell)
+    if px >= lo0 and py >= lo1 and pz >= lo2 and ci < dim0 and cj < dim1 and ck < dim2:
+        return (ci * dim1 + cj) * dim2 + ck
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _triangle_within(px, py, pz, reach, tri, tri_normal, t):
+    """Is triangle *t* within *reach* (m) of the point (*px*, *py*, *pz*) (m)?"""
+    sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
+          + (py - tri[t, 0, 1]) * tri_normal[t, 1]
+          + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
+    if sd >= reach or sd <= -reach:  # the triangle's plane is already too far
+        return False
+    qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
+    return (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach
 
 
 @njit(parallel=True, cache=True)
@@ -599,25 +642,14 @@ def near_triangles(x, radius, margin, near, tri, tri_normal, grid_lo, grid_cell,
             i = near[k]
             px, py, pz = x[i, 0], x[i, 1], x[i, 2]
             reach = radius[i] + margin
-            ci = int((px - grid_lo[0]) / grid_cell)
-            cj = int((py - grid_lo[1]) / grid_cell)
-            ck = int((pz - grid_lo[2]) / grid_cell)
-            if not (
-                px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
-                and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
-            ):  # fmt: skip
+            cell = _grid_cell(px, py, pz, grid_lo[0], grid_lo[1], grid_lo[2], grid_cell,
+                              grid_dims[0], grid_dims[1], grid_dims[2])  # fmt: skip
+            if cell < 0:
                 continue
-            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
             found = 0
             for s in range(grid_start[cell], grid_start[cell + 1]):
                 t = grid_items[s]
-                sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
-                      + (py - tri[t, 0, 1]) * tri_normal[t, 1]
-                      + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
-                if sd >= reach or sd <= -reach:  # the triangle's plane is already too far
-                    continue
-                qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
-                if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach:
+                if _triangle_within(px, py, pz, reach, tri, tri_normal, t):
                     if two_pass == 1:
                         items[count[k] + found] = t
                     found += 1

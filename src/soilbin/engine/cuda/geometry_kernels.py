@@ -2,10 +2,10 @@
 
 They port the loops of :mod:`soilbin.engine.geometry_kernels` (near particles, candidate
 triangles, contact forces with face priority and same-plane merging, history matched by
-feature key) one particle per thread, with the CPU's own device-compiled helpers
-(``closest_point_on_triangle``; per particle ``_gather_candidates`` and
-``_apply_face_priority``, per contact ``_geometry_contact``) and laws. Differences, all
-bookkeeping:
+feature key) one particle per thread, with the CPU's own per-particle and per-contact
+arithmetic compiled for the device (``_near_walls``, ``_grid_cell``, ``_triangle_within``,
+``_gather_candidates``, ``_apply_face_priority``, ``_geometry_contact``) and so its laws.
+Differences, all bookkeeping:
 
 - the history slots live per particle (N, capacity) rather than per near particle, so a
   rebuild reorders them with the particles and nothing moves when the near set changes (a
@@ -27,12 +27,17 @@ import math
 
 from numba import cuda, float64, int64
 
-from soilbin.engine.cuda.laws import d_closest_point_on_triangle, device
+from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import THREADS
 from soilbin.engine.geometry_kernels import (
     _apply_face_priority,
     _gather_candidates,
     _geometry_contact,
+    _grid_cell,
+    _near_walls,
+    _record_load,
+    _store_history,
+    _triangle_within,
 )
 
 MAX_SLOTS = 16  # geometry contacts one particle may hold on the device
@@ -41,6 +46,11 @@ _BCAP = 2 * MAX_SLOTS
 d_gather_candidates = device(_gather_candidates)
 d_apply_face_priority = device(_apply_face_priority)
 d_geometry_contact = device(_geometry_contact)
+d_near_walls = device(_near_walls)
+d_grid_cell = device(_grid_cell)
+d_triangle_within = device(_triangle_within)
+d_record_load = device(_record_load)
+d_store_history = device(_store_history)
 GROUP = 32  # near particles (then groups) summed per thread in the geometry force reduction
 N_RECORD = 7  # per contact slot: force on the geometry (3), its torque (3), geometry index
 
@@ -85,33 +95,11 @@ def near_geometry(x, radius, plane_margin, plane_pt, plane_n, cyl_margin, cyl_ba
     """:func:`soilbin.engine.geometry_kernels.near_geometry` into ``mask`` (1 = near)."""
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-        hit = False
-        for p in range(plane_pt.shape[0]):
-            reach = radius[i] + plane_margin[p]
-            dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                    + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
-            if -reach < dist < reach:
-                hit = True
-        for q in range(cyl_base.shape[0]):
-            rx = px - cyl_base[q, 0]
-            ry = py - cyl_base[q, 1]
-            rz = pz - cyl_base[q, 2]
-            along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-            if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
-                continue
-            ux = rx - along * cyl_axis[q, 0]
-            uy = ry - along * cyl_axis[q, 1]
-            uz = rz - along * cyl_axis[q, 2]
-            gap = abs(cyl_radius[q] - math.sqrt(ux * ux + uy * uy + uz * uz))
-            if gap < radius[i] + cyl_margin[q]:
-                hit = True
-        ci = int((px - lo0) / grid_cell)
-        cj = int((py - lo1) / grid_cell)
-        ck = int((pz - lo2) / grid_cell)
-        if px >= lo0 and py >= lo1 and pz >= lo2 and ci < gd0 and cj < gd1 and ck < gd2:
-            cell = (ci * gd1 + cj) * gd2 + ck
-            if grid_start[cell + 1] > grid_start[cell]:
-                hit = True
+        hit = d_near_walls(px, py, pz, radius[i], plane_margin, plane_pt, plane_n, cyl_margin,
+                           cyl_base, cyl_axis, cyl_radius, cyl_len)  # fmt: skip
+        cell = d_grid_cell(px, py, pz, lo0, lo1, lo2, grid_cell, gd0, gd1, gd2)
+        if cell >= 0 and grid_start[cell + 1] > grid_start[cell]:
+            hit = True
         mask[i] = 1 if hit else 0
 
 
@@ -136,21 +124,12 @@ def near_triangles(x, radius, margin, near, tri, tri_normal, lo0, lo1, lo2, grid
         i = near[k]
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
         reach = radius[i] + margin
-        ci = int((px - lo0) / grid_cell)
-        cj = int((py - lo1) / grid_cell)
-        ck = int((pz - lo2) / grid_cell)
+        cell = d_grid_cell(px, py, pz, lo0, lo1, lo2, grid_cell, gd0, gd1, gd2)
         found = 0
-        if px >= lo0 and py >= lo1 and pz >= lo2 and ci < gd0 and cj < gd1 and ck < gd2:
-            cell = (ci * gd1 + cj) * gd2 + ck
+        if cell >= 0:
             for s in range(grid_start[cell], grid_start[cell + 1]):
                 t = grid_items[s]
-                sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
-                      + (py - tri[t, 0, 1]) * tri_normal[t, 1]
-                      + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
-                if sd >= reach or sd <= -reach:
-                    continue
-                qx, qy, qz, _ = d_closest_point_on_triangle(px, py, pz, tri[t])
-                if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach:
+                if d_triangle_within(px, py, pz, reach, tri, tri_normal, t):
                     if filling:
                         items[start[k] + found] = t
                     found += 1
@@ -226,20 +205,9 @@ def geometry_forces(
                 wcount[i], v, w, mass, force, torque, mroll, geom_vel, geom_omega, geom_center,
                 pair, dt, model,
             )  # fmt: skip
-            rec[idx, kept, 0] = -fx
-            rec[idx, kept, 1] = -fy
-            rec[idx, kept, 2] = -fz
-            rec[idx, kept, 3] = tgx
-            rec[idx, kept, 4] = tgy
-            rec[idx, kept, 5] = tgz
-            rec[idx, kept, 6] = g
+            d_record_load(rec, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
             kept += 1
-        for u in range(kept):
-            wkey[i, u] = nkey[u]
-            wd0[i, u] = nd0[u]
-            for q in range(wxi.shape[2]):
-                wxi[i, u, q] = nxi[u, q]
-        wcount[i] = kept
+        d_store_history(wkey, wd0, wxi, wcount, i, nkey, nd0, nxi, kept)
         rec_count[idx] = kept
     sh[cuda.threadIdx.x] = worst
     cuda.syncthreads()
