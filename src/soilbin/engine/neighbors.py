@@ -70,6 +70,42 @@ def _bounds(x):
     return lo, hi
 
 
+@njit(cache=True, inline="always")
+def _cell_coord(coord, lo, inv_cell, dim):
+    """Cell index along one axis of a coordinate *coord* (m), for a grid starting at *lo* (m)
+    with *inv_cell* cells per metre and *dim* cells, clamped into the grid."""
+    return min(max(int((coord - lo) * inv_cell), 0), dim - 1)
+
+
+@njit(cache=True, inline="always")
+def _stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start):
+    """Index range ``(first, end)`` of the particles (cell-sorted) of column *column* (0–4) of
+    particle *i*'s forward half stencil around its cell (*c0*, *c1*) and fastest-axis cells
+    *c_lo* to *c_hi*: its own column from particle i + 1 on, the next column, and the three
+    columns of the next slab; empty outside the grid (*d0* × *d1* × *d2* cells)."""
+    if column == 0:
+        a, b = c0, c1
+    elif column == 1:
+        a, b = c0, c1 + 1
+    else:
+        a, b = c0 + 1, c1 + column - 3
+    if a >= d0 or b < 0 or b >= d1:
+        return 0, 0
+    row = (a * d1 + b) * d2
+    first = i + 1 if column == 0 else cell_start[row + c_lo]
+    return first, cell_start[row + c_hi + 1]
+
+
+@njit(cache=True, inline="always")
+def _in_reach(x, radius, j, xi0, xi1, xi2, reach):
+    """Is particle *j* within *reach* + its radius (m) of the point (*xi0*, *xi1*, *xi2*)?"""
+    dx = x[j, 0] - xi0
+    dy = x[j, 1] - xi1
+    dz = x[j, 2] - xi2
+    cut = reach + radius[j]
+    return dx * dx + dy * dy + dz * dz < cut * cut
+
+
 @njit(parallel=True, cache=True)
 def _cell_keys(x, lo, inv_cell, dims, order):
     n = x.shape[0]
@@ -77,9 +113,9 @@ def _cell_keys(x, lo, inv_cell, dims, order):
     d1 = dims[order[1]]
     d2 = dims[order[2]]
     for i in prange(n):
-        c0 = min(max(int((x[i, order[0]] - lo[order[0]]) * inv_cell), 0), dims[order[0]] - 1)
-        c1 = min(max(int((x[i, order[1]] - lo[order[1]]) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, order[2]] - lo[order[2]]) * inv_cell), 0), d2 - 1)
+        c0 = _cell_coord(x[i, order[0]], lo[order[0]], inv_cell, dims[order[0]])
+        c1 = _cell_coord(x[i, order[1]], lo[order[1]], inv_cell, d1)
+        c2 = _cell_coord(x[i, order[2]], lo[order[2]], inv_cell, d2)
         keys[i] = (c0 * d1 + c1) * d2 + c2
     return keys
 
@@ -136,32 +172,19 @@ def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, 
     d1 = dims[axis_order[1]]
     d2 = dims[axis_order[2]]
     for i in prange(n):
-        c0 = min(max(int((x[i, axis_order[0]] - lo[axis_order[0]]) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, axis_order[1]] - lo[axis_order[1]]) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, axis_order[2]] - lo[axis_order[2]]) * inv_cell), 0), d2 - 1)
+        c0 = _cell_coord(x[i, axis_order[0]], lo[axis_order[0]], inv_cell, d0)
+        c1 = _cell_coord(x[i, axis_order[1]], lo[axis_order[1]], inv_cell, d1)
+        c2 = _cell_coord(x[i, axis_order[2]], lo[axis_order[2]], inv_cell, d2)
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         reach = radius[i] + skin
         c_lo = max(c2 - 1, 0)
         c_hi = min(c2 + 1, d2 - 1)
         cnt = 0
         for column in range(5):
-            if column == 0:
-                a, b = c0, c1
-            elif column == 1:
-                a, b = c0, c1 + 1
-            else:
-                a, b = c0 + 1, c1 + column - 3
-            if a >= d0 or b < 0 or b >= d1:
-                continue
-            row = (a * d1 + b) * d2
-            first = i + 1 if column == 0 else cell_start[row + c_lo]
-            for j in range(first, cell_start[row + c_hi + 1]):
-                dx = x[j, 0] - xi0
-                dy = x[j, 1] - xi1
-                dz = x[j, 2] - xi2
-                cut = reach + radius[j]
+            first, end = _stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start)
+            for j in range(first, end):
                 slots[i, min(cnt, cap - 1)] = j  # branch-free append; overflow is reported
-                cnt += dx * dx + dy * dy + dz * dz < cut * cut
+                cnt += _in_reach(x, radius, j, xi0, xi1, xi2, reach)
         count[i] = cnt
 
 

@@ -29,6 +29,7 @@ from numba import cuda, float64, int64
 
 from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import THREADS
+from soilbin.engine.cuda.scan import block_max
 from soilbin.engine.geometry_kernels import (
     _apply_face_priority,
     _gather_candidates,
@@ -209,13 +210,7 @@ def geometry_forces(
             kept += 1
         d_store_history(wkey, wd0, wxi, wcount, i, nkey, nd0, nxi, kept)
         rec_count[idx] = kept
-    sh[cuda.threadIdx.x] = worst
-    cuda.syncthreads()
-    if cuda.threadIdx.x == 0:
-        most = sh[0]
-        for t in range(1, cuda.blockDim.x):
-            most = max(most, sh[t])
-        part[cuda.blockIdx.x] = most
+    block_max(sh, worst, part)
 
 
 @cuda.jit

@@ -33,10 +33,15 @@ from __future__ import annotations
 import numpy as np
 from numba import cuda, float64
 
+from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import MAX_BLOCKS, THREADS, launch
-from soilbin.engine.cuda.scan import exclusive_scan, fill
-from soilbin.engine.neighbors import widen_springs
+from soilbin.engine.cuda.scan import block_max, exclusive_scan, fill
+from soilbin.engine.neighbors import _cell_coord, _in_reach, _stencil_range, widen_springs
 from soilbin.errors import CapacityError, InputError
+
+d_cell_coord = device(_cell_coord)
+d_stencil_range = device(_stencil_range)
+d_in_reach = device(_in_reach)
 
 
 @cuda.jit
@@ -76,9 +81,9 @@ def _bounds(x, radius, part):
 @cuda.jit
 def _cell_keys(x, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, keys, counts):
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        c0 = min(max(int((x[i, a0] - lo0) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, a1] - lo1) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, a2] - lo2) * inv_cell), 0), d2 - 1)
+        c0 = d_cell_coord(x[i, a0], lo0, inv_cell, d0)
+        c1 = d_cell_coord(x[i, a1], lo1, inv_cell, d1)
+        c2 = d_cell_coord(x[i, a2], lo2, inv_cell, d2)
         key = (c0 * d1 + c1) * d2 + c2
         keys[i] = key
         cuda.atomic.add(counts, key, 1)
@@ -120,9 +125,9 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
     filling = start.shape[0] > 0
     most = 0
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        c0 = min(max(int((x[i, a0] - lo0) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, a1] - lo1) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, a2] - lo2) * inv_cell), 0), d2 - 1)
+        c0 = d_cell_coord(x[i, a0], lo0, inv_cell, d0)
+        c1 = d_cell_coord(x[i, a1], lo1, inv_cell, d1)
+        c2 = d_cell_coord(x[i, a2], lo2, inv_cell, d2)
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         reach = radius[i] + skin
         c_lo = max(c2 - 1, 0)
@@ -130,22 +135,9 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
         cnt = 0
         at = start[i] if filling else 0
         for column in range(5):
-            if column == 0:
-                a, b = c0, c1
-            elif column == 1:
-                a, b = c0, c1 + 1
-            else:
-                a, b = c0 + 1, c1 + column - 3
-            if a >= d0 or b < 0 or b >= d1:
-                continue
-            row = (a * d1 + b) * d2
-            first = i + 1 if column == 0 else cell_start[row + c_lo]
-            for j in range(first, cell_start[row + c_hi + 1]):
-                dx = x[j, 0] - xi0
-                dy = x[j, 1] - xi1
-                dz = x[j, 2] - xi2
-                cut = reach + radius[j]
-                if dx * dx + dy * dy + dz * dz < cut * cut:
+            first, end = d_stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start)
+            for j in range(first, end):
+                if d_in_reach(x, radius, j, xi0, xi1, xi2, reach):
                     if filling:
                         nbr[at + cnt] = j
                         owner[at + cnt] = i
@@ -153,13 +145,7 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
         if not filling:
             count[i] = cnt
         most = max(most, cnt)
-    sh[cuda.threadIdx.x] = most
-    cuda.syncthreads()
-    if cuda.threadIdx.x == 0:
-        m = sh[0]
-        for t in range(1, cuda.blockDim.x):
-            m = max(m, sh[t])
-        part[cuda.blockIdx.x] = m
+    block_max(sh, most, part)
 
 
 @cuda.jit

@@ -16,6 +16,19 @@ from soilbin.engine.cuda.runtime import launch
 SEGMENT = 256
 
 
+@cuda.jit(device=True, inline="always")
+def block_max(sh, value, part):
+    """The largest of the block's threads' *value*s into ``part[block]``, through the block's
+    shared array *sh* (one slot a thread); every thread of the block must call it."""
+    sh[cuda.threadIdx.x] = value
+    cuda.syncthreads()
+    if cuda.threadIdx.x == 0:
+        most = sh[0]
+        for t in range(1, cuda.blockDim.x):
+            most = max(most, sh[t])
+        part[cuda.blockIdx.x] = most
+
+
 @cuda.jit
 def _segment_sums(a, n, seg, sums):
     for s in range(cuda.grid(1), sums.shape[0], cuda.gridsize(1)):
