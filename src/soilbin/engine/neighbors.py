@@ -203,27 +203,32 @@ def _carry_history(start, nbr, source, old_start, old_nbr, old_d0, old_xi, d0, x
     for i in prange(n):
         oi = source[i]
         for e in range(start[i], start[i + 1]):
-            oj = source[nbr[e]]
-            d0[e] = 0.0
-            for c in range(xi.shape[1]):
-                xi[e, c] = 0.0
-            if oi < 0 or oj < 0:
-                continue
-            found = False
-            for m in range(old_start[oi], old_start[oi + 1]):
-                if old_nbr[m] == oj:
-                    d0[e] = old_d0[m]
-                    for c in range(xi.shape[1]):
-                        xi[e, c] = old_xi[m, c]
-                    found = True
-                    break
-            if not found:  # the pair swapped rows: springs (ξ, and M for type C) flip sign
-                for m in range(old_start[oj], old_start[oj + 1]):
-                    if old_nbr[m] == oi:
-                        d0[e] = old_d0[m]
-                        for c in range(xi.shape[1]):
-                            xi[e, c] = -old_xi[m, c]
-                        break
+            _carry_entry(e, oi, source[nbr[e]], old_start, old_nbr, old_d0, old_xi, d0, xi)
+
+
+@njit(cache=True, inline="always")
+def _carry_entry(e, oi, oj, old_start, old_nbr, old_d0, old_xi, d0, xi):
+    """The history of entry *e* of the new list, the pair of old particles *oi* and *oj* (−1:
+    new): the old list's entry for the pair, the springs' sign flipped when the pair swapped
+    rows; zero for a new pair."""
+    w = xi.shape[1]
+    d0[e] = 0.0
+    for c in range(w):
+        xi[e, c] = 0.0
+    if oi < 0 or oj < 0:
+        return
+    for m in range(old_start[oi], old_start[oi + 1]):
+        if old_nbr[m] == oj:
+            d0[e] = old_d0[m]
+            for c in range(min(w, old_xi.shape[1])):
+                xi[e, c] = old_xi[m, c]
+            return
+    for m in range(old_start[oj], old_start[oj + 1]):  # swapped rows: ξ (and M, type C) flip
+        if old_nbr[m] == oi:
+            d0[e] = old_d0[m]
+            for c in range(min(w, old_xi.shape[1])):
+                xi[e, c] = -old_xi[m, c]
+            return
 
 
 @njit(parallel=True, cache=True)

@@ -36,12 +36,19 @@ from numba import cuda, float64
 from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import MAX_BLOCKS, THREADS, launch
 from soilbin.engine.cuda.scan import block_max, exclusive_scan, fill
-from soilbin.engine.neighbors import _cell_coord, _in_reach, _stencil_range, widen_springs
+from soilbin.engine.neighbors import (
+    _carry_entry,
+    _cell_coord,
+    _in_reach,
+    _stencil_range,
+    widen_springs,
+)
 from soilbin.errors import CapacityError, InputError
 
 d_cell_coord = device(_cell_coord)
 d_stencil_range = device(_stencil_range)
 d_in_reach = device(_in_reach)
+d_carry_entry = device(_carry_entry)
 
 
 @cuda.jit
@@ -151,30 +158,9 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
 @cuda.jit
 def _carry_history(start, nbr, owner, source, old_start, old_nbr, old_d0, old_xi, d0, xi):
     # soilbin.engine.neighbors._carry_history, one entry per thread
-    w = xi.shape[1]
     for e in range(cuda.grid(1), nbr.shape[0], cuda.gridsize(1)):
-        oi = source[owner[e]]
-        oj = source[nbr[e]]
-        d0[e] = 0.0
-        for c in range(w):
-            xi[e, c] = 0.0
-        if oi < 0 or oj < 0:
-            continue
-        found = False
-        for m in range(old_start[oi], old_start[oi + 1]):
-            if old_nbr[m] == oj:
-                d0[e] = old_d0[m]
-                for c in range(min(w, old_xi.shape[1])):
-                    xi[e, c] = old_xi[m, c]
-                found = True
-                break
-        if not found:  # the pair swapped rows: springs (ξ, and M for type C) flip sign
-            for m in range(old_start[oj], old_start[oj + 1]):
-                if old_nbr[m] == oi:
-                    d0[e] = old_d0[m]
-                    for c in range(min(w, old_xi.shape[1])):
-                        xi[e, c] = -old_xi[m, c]
-                    break
+        d_carry_entry(e, source[owner[e]], source[nbr[e]], old_start, old_nbr, old_d0, old_xi,
+                      d0, xi)  # fmt: skip
 
 
 @cuda.jit
