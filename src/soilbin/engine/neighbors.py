@@ -54,12 +54,7 @@ def _bounds(x):
         lo0, lo1, lo2 = x[c * size, 0], x[c * size, 1], x[c * size, 2]
         hi0, hi1, hi2 = lo0, lo1, lo2
         for i in range(c * size, min(n, (c + 1) * size)):
-            lo0 = min(lo0, x[i, 0])
-            lo1 = min(lo1, x[i, 1])
-            lo2 = min(lo2, x[i, 2])
-            hi0 = max(hi0, x[i, 0])
-            hi1 = max(hi1, x[i, 1])
-            hi2 = max(hi2, x[i, 2])
+            lo0, lo1, lo2, hi0, hi1, hi2 = _grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2)
         part[c, 0], part[c, 1], part[c, 2] = lo0, lo1, lo2
         part[c, 3], part[c, 4], part[c, 5] = hi0, hi1, hi2
     lo = np.empty(3)
@@ -104,6 +99,14 @@ def _in_reach(x, radius, j, xi0, xi1, xi2, reach):
     dz = x[j, 2] - xi2
     cut = reach + radius[j]
     return dx * dx + dy * dy + dz * dz < cut * cut
+
+
+@njit(cache=True, inline="always")
+def _grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2):
+    """The box from (*lo0*, *lo1*, *lo2*) to (*hi0*, *hi1*, *hi2*) (m) grown to hold row *i* of
+    *x*."""
+    return (min(lo0, x[i, 0]), min(lo1, x[i, 1]), min(lo2, x[i, 2]),
+            max(hi0, x[i, 0]), max(hi1, x[i, 1]), max(hi2, x[i, 2]))  # fmt: skip
 
 
 @njit(parallel=True, cache=True)

@@ -39,6 +39,7 @@ from soilbin.engine.cuda.scan import block_max, exclusive_scan, fill
 from soilbin.engine.neighbors import (
     _carry_entry,
     _cell_coord,
+    _grow_bounds,
     _in_reach,
     _stencil_range,
     widen_springs,
@@ -49,6 +50,7 @@ d_cell_coord = device(_cell_coord)
 d_stencil_range = device(_stencil_range)
 d_in_reach = device(_in_reach)
 d_carry_entry = device(_carry_entry)
+d_grow_bounds = device(_grow_bounds)
 
 
 @cuda.jit
@@ -61,12 +63,7 @@ def _bounds(x, radius, part):
     hi0, hi1, hi2 = lo0, lo1, lo2
     rmax = radius[i0]
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        lo0 = min(lo0, x[i, 0])
-        lo1 = min(lo1, x[i, 1])
-        lo2 = min(lo2, x[i, 2])
-        hi0 = max(hi0, x[i, 0])
-        hi1 = max(hi1, x[i, 1])
-        hi2 = max(hi2, x[i, 2])
+        lo0, lo1, lo2, hi0, hi1, hi2 = d_grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2)
         rmax = max(rmax, radius[i])
     sh[0, tid] = lo0
     sh[1, tid] = lo1
