@@ -340,13 +340,7 @@ class NeighborList:
         count = np.empty(n, np.int64)
         _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
         most = int(count.max()) if n else 0
-        if self.capacity is not None and most > self.capacity:
-            raise CapacityError(
-                f"neighbour capacity {self.capacity} per particle exceeded: a particle has "
-                f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
-                f"leave it unset (rows then grow), or reduce run.skin ({self.skin} m)",
-                "run.neighbor_capacity", most,
-            )  # fmt: skip
+        check_capacity(self.capacity, most, self.skin)
         if most >= self._slots.shape[1]:  # rare: widen the search rows and search again
             # (one spare column: the branch-free append writes each candidate at index count;
             # a quarter more, so that a bed compacting ahead of a tool is not searched again at
@@ -402,6 +396,28 @@ class NeighborList:
             np.arange(len(self.start) - 1, dtype=np.int32), np.diff(self.start)
         )
         self.max_index_distance = int(_max_index_distance(self.start, self.nbr))
+
+
+def check_capacity(capacity: int | None, most: int, skin: float) -> None:
+    """Refuse a list whose longest row, *most* neighbours, exceeds a fixed *capacity* (None: no
+    limit); *skin* (m) is named in the advice.
+
+    Raises
+    ------
+    soilbin.errors.CapacityError
+        Naming ``run.neighbor_capacity``.
+
+    Examples
+    --------
+    >>> check_capacity(None, 40, 0.0008); check_capacity(40, 40, 0.0008)
+    """
+    if capacity is not None and most > capacity:
+        raise CapacityError(
+            f"neighbour capacity {capacity} per particle exceeded: a particle has "
+            f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
+            f"leave it unset (rows then grow), or reduce run.skin ({skin} m)",
+            "run.neighbor_capacity", most,
+        )  # fmt: skip
 
 
 def widen_springs(spring, width: int) -> np.ndarray:

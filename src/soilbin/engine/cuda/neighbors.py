@@ -42,9 +42,10 @@ from soilbin.engine.neighbors import (
     _grow_bounds,
     _in_reach,
     _stencil_range,
+    check_capacity,
     widen_springs,
 )
-from soilbin.errors import CapacityError, InputError
+from soilbin.errors import InputError
 
 d_cell_coord = device(_cell_coord)
 d_stencil_range = device(_stencil_range)
@@ -285,14 +286,7 @@ class DeviceNeighborList:
         blocks = launch(_search, n, x, radius, self.skin, *grid, cell_start, count, empty_i64,
                         empty_i32, empty_i32, part)  # fmt: skip
         if self.capacity is not None:
-            most = int(_max_of_parts(part, blocks))
-            if most > self.capacity:
-                raise CapacityError(
-                    f"neighbour capacity {self.capacity} per particle exceeded: a particle has "
-                    f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
-                    f"leave it unset (rows then grow), or reduce run.skin ({self.skin} m)",
-                    "run.neighbor_capacity", most,
-                )  # fmt: skip
+            check_capacity(self.capacity, int(_max_of_parts(part, blocks)), self.skin)
         start = exclusive_scan(pool, count, n, f"list{g}.start")
         entries = int(start[n : n + 1].copy_to_host()[0])
         nbr = pool.get(f"list{g}.nbr", entries, np.int32)
