@@ -61,50 +61,14 @@ class GeometryForceSeries:
         return out
 
 
-class Simulation:
-    """A DEM simulation of spheres and geometry.
-
-    Parameters
-    ----------
-    particles : Particles
-    materials : MaterialTable
-    geometries : list, optional
-        :class:`~soilbin.engine.walls.Plane`, ``Cylinder`` and ``TriangleMesh`` objects.
-    gravity : sequence of 3 floats
-        m/s².
-    dt : float, optional
-        Time step, s; default from :func:`~soilbin.engine.timestep.choose_time_step`, and a
-        requested value above the stable limit is refused.
-    options : ContactOptions, optional
-    threads : int, optional
-        Worker threads (default: all cores).
-    skin : float, optional
-        Verlet skin, m (default 0.15 × the mean diameter: the fastest setting of
-        ``soilbin bench engine``, see benchmarks/RESULTS.md).
-    neighbor_capacity, geometry_capacity : int, optional
-        Fixed limits on neighbours and on geometry contacts per particle, whose overflow raises
-        a :class:`~soilbin.errors.CapacityError`; unset (the default), both grow as needed.
-    domain : (lo, hi), optional
-        Box (m); particles must start inside, and are removed when they leave it.
-    steps_per_contact_period : float
-        Default Δt = T_c / this (see :mod:`soilbin.engine.timestep`).
-
-    Attributes
-    ----------
-    drag : float
-        Background viscous drag γ, 1/s (0 by default): each half kick multiplies velocities
-        and spins by exp(−γ Δt/2). For preparations only (laying a loose fill down gently).
-
-    Examples
-    --------
-    >>> from soilbin.materials import paper_loam
-    >>> from soilbin.engine.walls import box_walls
-    >>> p = Particles.from_spheres([[0.05, 0.05, 0.0045]], 0.004, 2000.0)
-    >>> sim = Simulation(p, paper_loam(), box_walls((0, 0, 0), (0.1, 0.1, 0.1), 1), threads=1)
-    >>> sim.run(0.01, progress=False)
-    >>> round(float(sim.particles.position[0, 2]), 4) < 0.0045
-    True
-    """
+class SimulationBase:
+    """What the CPU engine (:class:`Simulation`) and the CUDA one
+    (:class:`soilbin.engine.cuda.simulation.CudaSimulation`) share: the checks of their
+    parameters, the step's bookkeeping, the run loop with its recorders, events and conditions,
+    the watched boxes of freezing and the checkpoint's scalars. The parameters are
+    :class:`Simulation`'s; each backend builds its own geometry contacts, neighbour list, state
+    and forces through the hooks ``_check_backend``, ``_geometry_contacts``,
+    ``_neighbor_list``, ``_set_up_backend``, ``_load_particles`` and ``_first_forces``."""
 
     def __init__(
         self,
@@ -121,6 +85,7 @@ class Simulation:
         domain=None,
         steps_per_contact_period: float = 20.0,
     ):
+        self._check_backend()
         self.materials = materials
         self.options = options or ContactOptions()
         self.tables = materials.pair_arrays()
@@ -134,10 +99,9 @@ class Simulation:
         self._skin_given = skin is not None
         if skin is None:
             skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
-        self.geometry = GeometryContacts(
-            geometries, geometry_capacity, skin, history_width=self.options.history_width
-        )
-        self.geometry.set_materials([self._material_index(g, materials) for g in geometries])
+        self.geometry = self._geometry_contacts(geometries, geometry_capacity, skin)
+        self.geometry.set_materials([self._material_index(g, materials)
+                                     for g in self.geometry.geometries])  # fmt: skip
         self.domain = None
         if domain is not None:
             lo, hi = (np.asarray(d, float) for d in domain)
@@ -154,21 +118,22 @@ class Simulation:
             list(self.geometry.material_index), materials, dt, steps_per_contact_period,
         )  # fmt: skip
         self.dt = self.time_step.dt
-        self.neighbors = NeighborList(neighbor_capacity, skin, self.options.history_width)
+        self.neighbors = self._neighbor_list(neighbor_capacity, skin)
         self.time = 0.0
         self.steps = 0
         self.drag = 0.0  # background viscous drag, 1/s: preparation only (see integrate)
         self.freezing = None  # far-field freezing settings (see freeze)
-        self._frozen_version = 0  # changes whenever particles freeze or wake
-        self.contact_count = 0
         self.lost_particles = 0
         self.recorders: list[tuple[int, Callable]] = []
         self.events: list[tuple[float, Callable]] = []
-        self.forces = GeometryForceSeries([g.name for g in self.geometry.geometries])
         self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
         self._kick_pending = False  # the last step's closing half kick is still to apply
+        self._set_up_backend(n_mat)
         self._load_particles(particles)
-        self._compute_forces()
+        self._first_forces()
+
+    def _check_backend(self) -> None:
+        """Refuse to start where the backend cannot run (the CPU always can)."""
 
     @staticmethod
     def _material_index(geometry, materials: MaterialTable) -> int:
@@ -185,51 +150,21 @@ class Simulation:
                              f"a material name or 0..{n_mat - 1}")  # fmt: skip
         return int(geometry.material)
 
-    # ----------------------------------------------------------------- particles
-    def _load_particles(self, particles: Particles, source=None) -> None:
-        n = len(particles)
-        p = {k: np.ascontiguousarray(v) for k, v in particles.arrays().items()}
-        p["active"] = np.ones(n, np.bool_)
-        p["resting"] = np.zeros(n, np.int32)  # consecutive freezing checks found at rest
-        p["force"] = np.zeros((n, 3))
-        p["torque"] = np.zeros((n, 3))
-        p["rolling"] = np.zeros(n)
-        self._p = p
-        if source is None:
-            self.geometry.resize(n)
-            source = np.full(n, -1, np.int64)
-        self._rebuild(source)
-
     @property
     def state(self) -> StateView:
-        """The particles now, read-only, in the engine's order (:class:`StateView`; valid
-        until the next step)."""
+        """The particles now, read-only, in the engine's order (:class:`StateView`, over host
+        copies on the CUDA backend; valid until the next step)."""
         self.synchronize()
         return StateView(self._p)
 
-    def contact_statistics(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each particle's deepest overlap δ/min(R_i, R_j) and its number of particle
-        contacts, in the engine's order (:func:`soilbin.engine.diagnostics.contact_statistics`).
-        """
-        self.synchronize()
-        return contact_statistics(self._p["position"], self._p["radius"], self.neighbors.start,
-                                  self.neighbors.nbr)  # fmt: skip
-
-    def set_velocity(self, velocity, mask=None) -> None:
-        """Set the velocity (m/s, (3,) or (N, 3)) of the particles selected by *mask* (all by
-        default), e.g. to kick or shear a bed in a test; frozen particles stay at rest."""
+    def _selected_velocity(self, velocity, mask):
+        """For :meth:`set_velocity`: the moving particles *mask* selects (all by default) and
+        the velocities (m/s) given, one row a particle."""
         self.synchronize()
         select = np.ones(self.n, bool) if mask is None else np.asarray(mask, bool)
         select &= self._p["active"]
         target = np.broadcast_to(np.asarray(velocity, float), (self.n, 3))
-        self._p["velocity"][select] = target[select]
-
-    @property
-    def particles(self) -> Particles:
-        """The particles now (views of the engine's arrays, in the engine's order, valid until
-        the next step)."""
-        self.synchronize()
-        return Particles.from_arrays(self._p)
+        return select, target
 
     def synchronize(self) -> None:
         """Apply a deferred closing half kick, so velocities are those at :attr:`time`."""
@@ -237,116 +172,31 @@ class Simulation:
             t0 = _time.perf_counter()
             self._half_kick()
             self._kick_pending = False
-            self.timings["integrate"] += _time.perf_counter() - t0
+            self._stage("integrate", t0)
 
-    @property
-    def n(self) -> int:
-        """Number of particles."""
-        return len(self._p["radius"])
+    def _stage(self, name: str, t0: float) -> None:
+        """Add the time since *t0* (s, :func:`time.perf_counter`) to stage *name*'s timing."""
+        self.timings[name] += _time.perf_counter() - t0
 
-    def delete_particles(self, mask: np.ndarray) -> int:
-        """Remove the particles where *mask* is True; return how many were removed.
-
-        The forces are recomputed without the removed particles; the contact history is
-        left as this step made it (recomputing would otherwise advance the springs twice)."""
+    def _kept_rows(self, mask) -> np.ndarray:
+        """For :meth:`delete_particles`: the rows kept when the particles where *mask* is True
+        are removed."""
         mask = np.asarray(mask, bool)
         self.synchronize()
-        keep = np.flatnonzero(~mask)
-        removed = self.n - len(keep)
-        if removed == 0:
-            return 0
-        for k in _STATE_KEYS:
-            self._p[k] = take_rows(self._p[k], keep)
-        self.geometry.reorder(keep)
-        self._rebuild(keep.astype(np.int64))
-        nl = self.neighbors
-        pair_history = (nl.delta0.copy(), nl.spring.copy())
-        geometry_history = self.geometry.arrays()
-        self._compute_forces_after_change()
-        nl.delta0[:], nl.spring[:] = pair_history
-        geometry_history["geo_last"] = self.geometry.last  # the recomputed geometry forces
-        self.geometry.load_arrays(geometry_history)
-        return removed
-
-    def delete_above(self, z: float) -> int:
-        """Remove particles whose centre lies above height *z* (m)."""
-        return self.delete_particles(self._p["position"][:, 2] > z)
-
-    def _rebuild(self, source, keep_forces: bool = True) -> None:
-        """Rebuild the list and reorder the particle state; the force accumulators follow
-        unless *keep_forces* is False (inside a step they are about to be recomputed)."""
-        t0 = _time.perf_counter()
-        if self.domain is not None and self.n:
-            lo, hi = self.domain
-            inside = np.all((self._p["position"] >= lo) & (self._p["position"] <= hi), axis=1)
-            if not inside.all():
-                keep = np.flatnonzero(inside)
-                self.lost_particles += self.n - len(keep)
-                for k in _PARTICLE_KEYS if keep_forces else _STATE_KEYS:
-                    self._p[k] = take_rows(self._p[k], keep)
-                self.geometry.reorder(keep)
-                source = np.asarray(source)[keep]
-        if self.n:
-            p = self._p
-            order = self.neighbors.rebuild(p["position"], p["radius"], np.asarray(source))
-            for k in _PARTICLE_KEYS[:-1] if keep_forces else _STATE_KEYS:
-                self._p[k] = take_rows(self._p[k], order)
-            self.geometry.reorder(order)
-        n = self.n
-        if len(self._p.get("force", ())) != n:
-            self._p["force"] = np.zeros((n, 3))
-            self._p["torque"] = np.zeros((n, 3))
-            self._p["rolling"] = np.zeros(n)
-        self._p["x_build"] = self._p["position"].copy()
-        self.timings["neighbors"] += _time.perf_counter() - t0
-
-    def _compute_forces_after_change(self) -> None:
-        self._p["force"][:] = 0.0
-        self._p["torque"][:] = 0.0
-        self._p["rolling"][:] = 0.0
-        self._compute_forces()
-
-    # ----------------------------------------------------------------- stepping
-    def _compute_forces(self) -> None:
-        t0 = _time.perf_counter()
-        self.contact_count = pair_forces(
-            self._p, self.neighbors, self.tables, self.dt, self.options, self.threads,
-            self._live_rows(),
-        )
-        t1 = _time.perf_counter()
-        self.geometry.add_forces(self._p, self.time, self.dt, self.tables, self.options)
-        t2 = _time.perf_counter()
-        self.timings["pairs"] += t1 - t0
-        self.timings["geometry"] += t2 - t1
+        return np.flatnonzero(~mask)
 
     def _damping(self) -> float:
         """Velocity factor per half kick of the background drag (1.0 without it)."""
         return math.exp(-0.5 * self.drag * self.dt) if self.drag > 0.0 else 1.0
-
-    def _half_kick(self) -> None:
-        p = self._p
-        g = self.gravity
-        half_kick(p["velocity"], p["angular_velocity"], p["force"], p["torque"], p["rolling"],
-                  p["mass"], p["inertia"], g[0], g[1], g[2], 0.5 * self.dt,
-                  self._damping(), p["active"], self.options.rolling_limiter)  # fmt: skip
 
     def step(self) -> None:
         """Advance one time step."""
         self._advance()
         self.synchronize()
 
-    def _advance(self) -> None:
-        """One step, leaving its closing half kick pending unless a recorder needs it."""
-        p = self._p
-        t0 = _time.perf_counter()
-        g = self.gravity
-        nchunks = max(1, min(8 * self.threads, self.n // 1024 or 1))
-        moved2 = kick_drift(p["position"], p["velocity"], p["angular_velocity"], p["force"],
-                            p["torque"], p["rolling"], p["mass"], p["inertia"], g[0], g[1], g[2],
-                            self.dt, p["x_build"], nchunks, 2 if self._kick_pending else 1,
-                            self._damping(), p["active"], self.options.rolling_limiter)  # fmt: skip
-        self._kick_pending = False
-        self.timings["integrate"] += _time.perf_counter() - t0
+    def _count_step(self, moved2: float) -> bool:
+        """Count a step whose largest squared displacement since the last list build was
+        *moved2* (m²); returns whether the list must be built again."""
         self.time += self.dt
         self.steps += 1
         if not math.isfinite(moved2):
@@ -354,49 +204,20 @@ class Simulation:
                 f"particle positions became non-finite at step {self.steps} (t = {self.time} s): "
                 "two particle centres coincide or the time step is far too large"
             )
-        if moved2 > (0.5 * self.neighbors.skin) ** 2:
-            self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces=False)
-        self._compute_forces()
-        self._kick_pending = True
+        return moved2 > (0.5 * self.neighbors.skin) ** 2
+
+    def _reference_points(self) -> np.ndarray:
+        """The geometries' reference points now, (G, 3), m."""
+        return np.array([g.reference_point(self.time) for g in self.geometry.geometries])
+
+    def _wake_and_record(self) -> None:
+        """The end of a step: the freezing check when due, then the recorders that are due."""
         if self.freezing is not None and self.steps % self.freezing.check_interval == 0:
             self._wake()
-        if self.steps % self.forces.every == 0:
-            self.forces.time.append(self.time)
-            self.forces.values.append(self.geometry.last.copy())
-            self.forces.positions.append(
-                np.array([g.reference_point(self.time) for g in self.geometry.geometries])
-            )
         for every, recorder in self.recorders:
             if self.steps % every == 0:
                 self.synchronize()
                 recorder(self)
-
-    # ----------------------------------------------------------------- freezing
-    def freeze(self, settings: Freezing) -> int:
-        """Freeze every particle farther than ``settings.wake_distance`` from the watched
-        geometries (see :mod:`soilbin.engine.freezing`); return how many were frozen."""
-        self.synchronize()
-        self.freezing = settings
-        p = self._p
-        keep = inside_boxes(p["position"], p["radius"], self._watched_boxes())
-        frozen = ~keep & p["active"]
-        p["active"] &= keep
-        p["velocity"][frozen] = 0.0
-        p["angular_velocity"][frozen] = 0.0
-        p["resting"][:] = 0
-        self._frozen_version += 1
-        return int(frozen.sum())
-
-    def unfreeze(self) -> None:
-        """Wake every particle and stop freezing."""
-        self.freezing = None
-        self._p["active"][:] = True
-        self._frozen_version += 1
-
-    @property
-    def active_count(self) -> int:
-        """Particles that move (all of them unless some are frozen)."""
-        return int(np.count_nonzero(self._p["active"]))
 
     def _watched_boxes(self) -> list:
         boxes = []
@@ -417,37 +238,6 @@ class Simulation:
                 raise InputError("freezing.watch", name, "a triangle mesh or a cylinder")
             boxes.append((corners.min(axis=0) - reach, corners.max(axis=0) + reach))
         return boxes
-
-    def _live_rows(self):
-        """Rows of the list the pair kernel must visit (None: all of them, nothing frozen);
-        found again after each list build and each change of the frozen set."""
-        if self.freezing is None:
-            return None
-        key = (self.neighbors.builds, self._frozen_version)
-        if getattr(self, "_live_key", None) != key:
-            if len(getattr(self, "_live", ())) != self.n:
-                self._live = np.empty(self.n, np.bool_)
-            live_rows(self.neighbors.start, self.neighbors.nbr, self._p["active"], self._live)
-            self._live_key = key
-        return self._live
-
-    def _wake(self) -> None:
-        p, settings = self._p, self.freezing
-        if settings.sleep_speed is None and p["active"].all():
-            return
-        before = self.active_count
-        near = inside_boxes(p["position"], p["radius"], self._watched_boxes())
-        if not p["active"].all():
-            p["active"] |= near
-            nl = self.neighbors
-            wake_touched(p["position"], p["velocity"], p["radius"], nl.start, nl.nbr,
-                         p["active"], settings.wake_speed**2)  # fmt: skip
-        if settings.sleep_speed is not None:
-            checks = max(1, round(settings.sleep_time / (settings.check_interval * self.dt)))
-            fall_asleep(p["velocity"], p["angular_velocity"], p["radius"], p["active"], near,
-                        p["resting"], settings.sleep_speed**2, checks)  # fmt: skip
-        if self.active_count != before:
-            self._frozen_version += 1
 
     def add_recorder(self, callback: Callable, interval: float) -> None:
         """Call ``callback(sim)`` every *interval* seconds of simulated time."""
@@ -499,6 +289,297 @@ class Simulation:
             self.synchronize()
         return met
 
+    def state_meta(self) -> dict:
+        """Scalars a restart needs."""
+        return {"time": self.time, "steps": self.steps, "dt": self.dt,
+                "lost_particles": self.lost_particles, "skin": self.neighbors.skin}  # fmt: skip
+
+    def _restore_meta(self, meta: dict) -> None:
+        """The clock and the counters of a state saved with :meth:`state_meta`."""
+        self.time = float(meta["time"])
+        self.steps = int(meta["steps"])
+        self.dt = float(meta["dt"])
+        self.lost_particles = int(meta.get("lost_particles", 0))
+        self._kick_pending = False
+
+    def _restore_skin(self, meta: dict) -> None:
+        """Keep the saved skin unless this simulation was given one; then rebuild a list built
+        with another (its history carried)."""
+        saved_skin = float(meta.get("skin", self.neighbors.skin))
+        if not self._skin_given:
+            self.neighbors.skin = self.geometry.skin = saved_skin
+        elif saved_skin != self.neighbors.skin:
+            self._rebuild_in_place()
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy of all particles, J."""
+        return self.particles.kinetic_energy()
+
+
+class Simulation(SimulationBase):
+    """A DEM simulation of spheres and geometry.
+
+    Parameters
+    ----------
+    particles : Particles
+    materials : MaterialTable
+    geometries : list, optional
+        :class:`~soilbin.engine.walls.Plane`, ``Cylinder`` and ``TriangleMesh`` objects.
+    gravity : sequence of 3 floats
+        m/s².
+    dt : float, optional
+        Time step, s; default from :func:`~soilbin.engine.timestep.choose_time_step`, and a
+        requested value above the stable limit is refused.
+    options : ContactOptions, optional
+    threads : int, optional
+        Worker threads (default: all cores).
+    skin : float, optional
+        Verlet skin, m (default 0.15 × the mean diameter: the fastest setting of
+        ``soilbin bench engine``, see benchmarks/RESULTS.md).
+    neighbor_capacity, geometry_capacity : int, optional
+        Fixed limits on neighbours and on geometry contacts per particle, whose overflow raises
+        a :class:`~soilbin.errors.CapacityError`; unset (the default), both grow as needed.
+    domain : (lo, hi), optional
+        Box (m); particles must start inside, and are removed when they leave it.
+    steps_per_contact_period : float
+        Default Δt = T_c / this (see :mod:`soilbin.engine.timestep`).
+
+    Attributes
+    ----------
+    drag : float
+        Background viscous drag γ, 1/s (0 by default): each half kick multiplies velocities
+        and spins by exp(−γ Δt/2). For preparations only (laying a loose fill down gently).
+
+    Examples
+    --------
+    >>> from soilbin.materials import paper_loam
+    >>> from soilbin.engine.walls import box_walls
+    >>> p = Particles.from_spheres([[0.05, 0.05, 0.0045]], 0.004, 2000.0)
+    >>> sim = Simulation(p, paper_loam(), box_walls((0, 0, 0), (0.1, 0.1, 0.1), 1), threads=1)
+    >>> sim.run(0.01, progress=False)
+    >>> round(float(sim.particles.position[0, 2]), 4) < 0.0045
+    True
+    """
+
+    def _geometry_contacts(self, geometries, geometry_capacity, skin):
+        return GeometryContacts(geometries, geometry_capacity, skin,
+                                history_width=self.options.history_width)  # fmt: skip
+
+    def _neighbor_list(self, neighbor_capacity, skin):
+        return NeighborList(neighbor_capacity, skin, self.options.history_width)
+
+    def _set_up_backend(self, n_materials: int) -> None:
+        self._frozen_version = 0  # changes whenever particles freeze or wake
+        self.contact_count = 0
+        self.forces = GeometryForceSeries([g.name for g in self.geometry.geometries])
+
+    def _first_forces(self) -> None:
+        self._compute_forces()
+
+    # ----------------------------------------------------------------- particles
+    def _load_particles(self, particles: Particles, source=None) -> None:
+        n = len(particles)
+        p = {k: np.ascontiguousarray(v) for k, v in particles.arrays().items()}
+        p["active"] = np.ones(n, np.bool_)
+        p["resting"] = np.zeros(n, np.int32)  # consecutive freezing checks found at rest
+        p["force"] = np.zeros((n, 3))
+        p["torque"] = np.zeros((n, 3))
+        p["rolling"] = np.zeros(n)
+        self._p = p
+        if source is None:
+            self.geometry.resize(n)
+            source = np.full(n, -1, np.int64)
+        self._rebuild(source)
+
+    def contact_statistics(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each particle's deepest overlap δ/min(R_i, R_j) and its number of particle
+        contacts, in the engine's order (:func:`soilbin.engine.diagnostics.contact_statistics`).
+        """
+        self.synchronize()
+        return contact_statistics(self._p["position"], self._p["radius"], self.neighbors.start,
+                                  self.neighbors.nbr)  # fmt: skip
+
+    def set_velocity(self, velocity, mask=None) -> None:
+        """Set the velocity (m/s, (3,) or (N, 3)) of the particles selected by *mask* (all by
+        default), e.g. to kick or shear a bed in a test; frozen particles stay at rest."""
+        select, target = self._selected_velocity(velocity, mask)
+        self._p["velocity"][select] = target[select]
+
+    @property
+    def particles(self) -> Particles:
+        """The particles now (views of the engine's arrays, in the engine's order, valid until
+        the next step)."""
+        self.synchronize()
+        return Particles.from_arrays(self._p)
+
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+        return len(self._p["radius"])
+
+    def delete_particles(self, mask: np.ndarray) -> int:
+        """Remove the particles where *mask* is True; return how many were removed.
+
+        The forces are recomputed without the removed particles; the contact history is
+        left as this step made it (recomputing would otherwise advance the springs twice)."""
+        keep = self._kept_rows(mask)
+        removed = self.n - len(keep)
+        if removed == 0:
+            return 0
+        for k in _STATE_KEYS:
+            self._p[k] = take_rows(self._p[k], keep)
+        self.geometry.reorder(keep)
+        self._rebuild(keep.astype(np.int64))
+        nl = self.neighbors
+        pair_history = (nl.delta0.copy(), nl.spring.copy())
+        geometry_history = self.geometry.arrays()
+        self._compute_forces_after_change()
+        nl.delta0[:], nl.spring[:] = pair_history
+        geometry_history["geo_last"] = self.geometry.last  # the recomputed geometry forces
+        self.geometry.load_arrays(geometry_history)
+        return removed
+
+    def delete_above(self, z: float) -> int:
+        """Remove particles whose centre lies above height *z* (m)."""
+        return self.delete_particles(self._p["position"][:, 2] > z)
+
+    def _rebuild(self, source, keep_forces: bool = True) -> None:
+        """Rebuild the list and reorder the particle state; the force accumulators follow
+        unless *keep_forces* is False (inside a step they are about to be recomputed)."""
+        t0 = _time.perf_counter()
+        if self.domain is not None and self.n:
+            lo, hi = self.domain
+            inside = np.all((self._p["position"] >= lo) & (self._p["position"] <= hi), axis=1)
+            if not inside.all():
+                keep = np.flatnonzero(inside)
+                self.lost_particles += self.n - len(keep)
+                for k in _PARTICLE_KEYS if keep_forces else _STATE_KEYS:
+                    self._p[k] = take_rows(self._p[k], keep)
+                self.geometry.reorder(keep)
+                source = np.asarray(source)[keep]
+        if self.n:
+            p = self._p
+            order = self.neighbors.rebuild(p["position"], p["radius"], np.asarray(source))
+            for k in _PARTICLE_KEYS[:-1] if keep_forces else _STATE_KEYS:
+                self._p[k] = take_rows(self._p[k], order)
+            self.geometry.reorder(order)
+        n = self.n
+        if len(self._p.get("force", ())) != n:
+            self._p["force"] = np.zeros((n, 3))
+            self._p["torque"] = np.zeros((n, 3))
+            self._p["rolling"] = np.zeros(n)
+        self._p["x_build"] = self._p["position"].copy()
+        self._stage("neighbors", t0)
+
+    def _compute_forces_after_change(self) -> None:
+        self._p["force"][:] = 0.0
+        self._p["torque"][:] = 0.0
+        self._p["rolling"][:] = 0.0
+        self._compute_forces()
+
+    # ----------------------------------------------------------------- stepping
+    def _compute_forces(self) -> None:
+        t0 = _time.perf_counter()
+        self.contact_count = pair_forces(
+            self._p, self.neighbors, self.tables, self.dt, self.options, self.threads,
+            self._live_rows(),
+        )
+        t1 = _time.perf_counter()
+        self.geometry.add_forces(self._p, self.time, self.dt, self.tables, self.options)
+        t2 = _time.perf_counter()
+        self.timings["pairs"] += t1 - t0
+        self.timings["geometry"] += t2 - t1
+
+    def _half_kick(self) -> None:
+        p = self._p
+        g = self.gravity
+        half_kick(p["velocity"], p["angular_velocity"], p["force"], p["torque"], p["rolling"],
+                  p["mass"], p["inertia"], g[0], g[1], g[2], 0.5 * self.dt,
+                  self._damping(), p["active"], self.options.rolling_limiter)  # fmt: skip
+
+    def _advance(self) -> None:
+        """One step, leaving its closing half kick pending unless a recorder needs it."""
+        p = self._p
+        t0 = _time.perf_counter()
+        g = self.gravity
+        nchunks = max(1, min(8 * self.threads, self.n // 1024 or 1))
+        moved2 = kick_drift(p["position"], p["velocity"], p["angular_velocity"], p["force"],
+                            p["torque"], p["rolling"], p["mass"], p["inertia"], g[0], g[1], g[2],
+                            self.dt, p["x_build"], nchunks, 2 if self._kick_pending else 1,
+                            self._damping(), p["active"], self.options.rolling_limiter)  # fmt: skip
+        self._kick_pending = False
+        self._stage("integrate", t0)
+        if self._count_step(moved2):
+            self._rebuild_in_place(keep_forces=False)
+        self._compute_forces()
+        self._kick_pending = True
+        if self.steps % self.forces.every == 0:
+            self.forces.time.append(self.time)
+            self.forces.values.append(self.geometry.last.copy())
+            self.forces.positions.append(self._reference_points())
+        self._wake_and_record()
+
+    def _rebuild_in_place(self, keep_forces: bool = True) -> None:
+        self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces)
+
+    # ----------------------------------------------------------------- freezing
+    def freeze(self, settings: Freezing) -> int:
+        """Freeze every particle farther than ``settings.wake_distance`` from the watched
+        geometries (see :mod:`soilbin.engine.freezing`); return how many were frozen."""
+        self.synchronize()
+        self.freezing = settings
+        p = self._p
+        keep = inside_boxes(p["position"], p["radius"], self._watched_boxes())
+        frozen = ~keep & p["active"]
+        p["active"] &= keep
+        p["velocity"][frozen] = 0.0
+        p["angular_velocity"][frozen] = 0.0
+        p["resting"][:] = 0
+        self._frozen_version += 1
+        return int(frozen.sum())
+
+    def unfreeze(self) -> None:
+        """Wake every particle and stop freezing."""
+        self.freezing = None
+        self._p["active"][:] = True
+        self._frozen_version += 1
+
+    @property
+    def active_count(self) -> int:
+        """Particles that move (all of them unless some are frozen)."""
+        return int(np.count_nonzero(self._p["active"]))
+
+    def _live_rows(self):
+        """Rows of the list the pair kernel must visit (None: all of them, nothing frozen);
+        found again after each list build and each change of the frozen set."""
+        if self.freezing is None:
+            return None
+        key = (self.neighbors.builds, self._frozen_version)
+        if getattr(self, "_live_key", None) != key:
+            if len(getattr(self, "_live", ())) != self.n:
+                self._live = np.empty(self.n, np.bool_)
+            live_rows(self.neighbors.start, self.neighbors.nbr, self._p["active"], self._live)
+            self._live_key = key
+        return self._live
+
+    def _wake(self) -> None:
+        p, settings = self._p, self.freezing
+        if settings.sleep_speed is None and p["active"].all():
+            return
+        before = self.active_count
+        near = inside_boxes(p["position"], p["radius"], self._watched_boxes())
+        if not p["active"].all():
+            p["active"] |= near
+            nl = self.neighbors
+            wake_touched(p["position"], p["velocity"], p["radius"], nl.start, nl.nbr,
+                         p["active"], settings.wake_speed**2)  # fmt: skip
+        if settings.sleep_speed is not None:
+            checks = max(1, round(settings.sleep_time / (settings.check_interval * self.dt)))
+            fall_asleep(p["velocity"], p["angular_velocity"], p["radius"], p["active"], near,
+                        p["resting"], settings.sleep_speed**2, checks)  # fmt: skip
+        if self.active_count != before:
+            self._frozen_version += 1
+
     # ----------------------------------------------------------------- state
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Everything a restart needs, by name (particle arrays, list, histories)."""
@@ -507,11 +588,6 @@ class Simulation:
         out.update(self.neighbors.arrays())
         out.update(self.geometry.arrays())
         return out
-
-    def state_meta(self) -> dict:
-        """Scalars a restart needs."""
-        return {"time": self.time, "steps": self.steps, "dt": self.dt,
-                "lost_particles": self.lost_particles, "skin": self.neighbors.skin}  # fmt: skip
 
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         """Restore a state saved with :meth:`state_arrays` and :meth:`state_meta` into a
@@ -529,20 +605,8 @@ class Simulation:
             self._p[k] = arrays[k]
         self.neighbors.load_arrays(arrays)
         self.geometry.load_arrays(arrays)
-        self.time = float(meta["time"])
-        self.steps = int(meta["steps"])
-        self.dt = float(meta["dt"])
-        self.lost_particles = int(meta.get("lost_particles", 0))
-        self._kick_pending = False
-        saved_skin = float(meta.get("skin", self.neighbors.skin))
-        if not self._skin_given:
-            self.neighbors.skin = self.geometry.skin = saved_skin
-        elif saved_skin != self.neighbors.skin:
-            self._rebuild(np.arange(self.n, dtype=np.int64))
-
-    def kinetic_energy(self) -> float:
-        """Kinetic energy of all particles, J."""
-        return self.particles.kinetic_energy()
+        self._restore_meta(meta)
+        self._restore_skin(meta)
 
 
 class _Progress:

@@ -44,12 +44,9 @@ then amplifies like any other rounding difference (see ``benchmarks/RESULTS.md``
 
 from __future__ import annotations
 
-import math
 import os
 import time as _time
-from collections.abc import Callable
 
-import numba
 import numpy as np
 from numba import cuda
 
@@ -64,12 +61,9 @@ from soilbin.engine.cuda.runtime import MAX_BLOCKS, Pool, cuda_status, launch
 from soilbin.engine.cuda.scan import copy2, exclusive_scan, fill, take
 from soilbin.engine.diagnostics import contact_statistics
 from soilbin.engine.freezing import Freezing
-from soilbin.engine.options import ContactOptions
-from soilbin.engine.simulation import GeometryForceSeries, Simulation, _Progress
-from soilbin.engine.state import Particles, StateView
-from soilbin.engine.timestep import choose_time_step
+from soilbin.engine.simulation import GeometryForceSeries, SimulationBase
+from soilbin.engine.state import Particles
 from soilbin.errors import InputError
-from soilbin.materials import MaterialTable
 
 _STATE_KEYS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
                "material", "ids", "active", "resting")  # fmt: skip
@@ -121,7 +115,7 @@ class HostView:
         return self[key] if key in self._sim.d else default
 
 
-class CudaSimulation:
+class CudaSimulation(SimulationBase):
     """A DEM simulation of spheres and geometry on an NVIDIA GPU (numba-cuda).
 
     Takes the parameters of :class:`soilbin.engine.simulation.Simulation` and offers its
@@ -153,62 +147,22 @@ class CudaSimulation:
 
     backend = "cuda"
 
-    def __init__(
-        self,
-        particles: Particles,
-        materials: MaterialTable,
-        geometries=(),
-        gravity=(0.0, 0.0, -9.81),
-        dt: float | None = None,
-        options: ContactOptions | None = None,
-        threads: int | None = None,
-        skin: float | None = None,
-        neighbor_capacity: int | None = None,
-        geometry_capacity: int | None = None,
-        domain=None,
-        steps_per_contact_period: float = 20.0,
-    ):
+    def _check_backend(self) -> None:
         ok, what = cuda_status()
         if not ok:
             raise InputError("run.backend", "cuda", f"'cpu' on this machine ({what})")
         self.device_name = what
-        self.materials = materials
-        self.options = options or ContactOptions()
-        self.tables = materials.pair_arrays()
-        self.gravity = np.asarray(gravity, float)
-        self.threads = int(numba.config.NUMBA_NUM_THREADS if threads is None else threads)
-        if not 1 <= self.threads <= numba.config.NUMBA_NUM_THREADS:
-            raise InputError("threads", threads, f"1..{numba.config.NUMBA_NUM_THREADS}")
-        n_mat = len(materials.materials)
-        if len(particles) and (particles.material.min() < 0 or particles.material.max() >= n_mat):
-            raise InputError("particles.material", int(particles.material.max()), f"< {n_mat}")
-        self._skin_given = skin is not None
-        if skin is None:
-            skin = 0.3 * float(np.mean(particles.radius)) if len(particles) else 0.0
+
+    def _geometry_contacts(self, geometries, geometry_capacity, skin):
         self.pool = Pool()
-        width = self.options.history_width
-        self.geometry = DeviceGeometryContacts(self.pool, geometries, geometry_capacity, skin,
-                                               width)  # fmt: skip
-        self.geometry.set_materials([Simulation._material_index(g, materials)
-                                     for g in self.geometry.geometries])  # fmt: skip
-        self.domain = None
-        if domain is not None:
-            lo, hi = (np.asarray(d, float) for d in domain)
-            self.domain = (lo, hi)
-            outside = ~np.all((particles.position >= lo) & (particles.position <= hi), axis=1)
-            if outside.any():
-                raise InputError(
-                    "particles.position", f"{int(outside.sum())} particles outside the domain",
-                    f"inside {lo.tolist()}..{hi.tolist()}",
-                )  # fmt: skip
-        numba.set_num_threads(self.threads)
-        self.time_step = choose_time_step(
-            particles.radius, particles.mass, particles.material,
-            list(self.geometry.material_index), materials, dt, steps_per_contact_period,
-        )  # fmt: skip
-        self.dt = self.time_step.dt
-        self.neighbors = DeviceNeighborList(self.pool, neighbor_capacity, skin, width)
-        self._n_mat = n_mat
+        return DeviceGeometryContacts(self.pool, geometries, geometry_capacity, skin,
+                                      self.options.history_width)  # fmt: skip
+
+    def _neighbor_list(self, neighbor_capacity, skin):
+        return DeviceNeighborList(self.pool, neighbor_capacity, skin, self.options.history_width)
+
+    def _set_up_backend(self, n_materials: int) -> None:
+        self._n_mat = n_materials
         self._params = cuda.to_device(pair_parameters(self.tables))
         self._geo_tables = cuda.to_device(np.ascontiguousarray(
             np.stack([self.tables[k] for k in _GEOMETRY_TABLES])))  # fmt: skip
@@ -219,23 +173,15 @@ class CudaSimulation:
         self._counted_step = -1
         self._contact_count = 0
         self.sync_stages = os.environ.get("SOILBIN_CUDA_SYNC_STAGES") == "1"
-        self.time = 0.0
-        self.steps = 0
-        self.drag = 0.0  # background viscous drag, 1/s: preparation only (see integrate)
-        self.freezing = None  # far-field freezing settings (see freeze)
-        self.lost_particles = 0
-        self.recorders: list[tuple[int, Callable]] = []
-        self.events: list[tuple[float, Callable]] = []
         self._series = GeometryForceSeries([g.name for g in self.geometry.geometries])
         self._pending: list[int] = []  # record rows on the device not yet in the series
-        self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
-        self._kick_pending = False
         self._version = 0
         self._gen: dict[str, int] = {}
         self.d: dict = {}
         self._p = HostView(self)
         self.r_max = 0.0
-        self._load_particles(particles)
+
+    def _first_forces(self) -> None:
         self._compute_forces(-1)
 
     # ----------------------------------------------------------------- arrays
@@ -284,13 +230,6 @@ class CudaSimulation:
         index = np.ascontiguousarray(index, np.int64)
         return cuda.to_device(index if len(index) else np.zeros(0, np.int64))
 
-    @property
-    def state(self) -> StateView:
-        """The particles now, read-only, in the engine's order (the CPU's
-        :class:`~soilbin.engine.state.StateView` over host copies; valid until the next step)."""
-        self.synchronize()
-        return StateView(self._p)
-
     def contact_statistics(self) -> tuple[np.ndarray, np.ndarray]:
         """Each particle's deepest overlap δ/min(R_i, R_j) and its number of particle
         contacts, in the engine's order (:func:`soilbin.engine.diagnostics.contact_statistics`
@@ -304,10 +243,7 @@ class CudaSimulation:
     def set_velocity(self, velocity, mask=None) -> None:
         """Set the velocity (m/s, (3,) or (N, 3)) of the particles selected by *mask* (all by
         default), e.g. to kick or shear a bed in a test; frozen particles stay at rest."""
-        self.synchronize()
-        select = np.ones(self.n, bool) if mask is None else np.asarray(mask, bool)
-        select &= self._p["active"]
-        target = np.broadcast_to(np.asarray(velocity, float), (self.n, 3))
+        select, target = self._selected_velocity(velocity, mask)
         v = self._p["velocity"].copy()
         v[select] = target[select]
         if v.size:
@@ -319,15 +255,6 @@ class CudaSimulation:
         """The particles now (host copies, in the engine's order)."""
         self.synchronize()
         return Particles.from_arrays({k: self._p[k] for k in _STATE_KEYS})
-
-    def synchronize(self) -> None:
-        """Apply a deferred closing half kick, so velocities are those at :attr:`time`."""
-        if self._kick_pending:
-            t0 = _time.perf_counter()
-            self._half_kick()
-            self._kick_pending = False
-            self._changed()
-            self._stage("integrate", t0)
 
     @property
     def n(self) -> int:
@@ -361,9 +288,7 @@ class CudaSimulation:
     def delete_particles(self, mask: np.ndarray) -> int:
         """Remove the particles where *mask* is True; return how many were removed (forces
         recomputed, contact history left as this step made it, as on the CPU)."""
-        mask = np.asarray(mask, bool)
-        self.synchronize()
-        keep = np.flatnonzero(~mask)
+        keep = self._kept_rows(mask)
         removed = self.n - len(keep)
         if removed == 0:
             return 0
@@ -477,20 +402,12 @@ class CudaSimulation:
     def _counts(self) -> int:
         return round(float(self._status_host[1, : self._blocks["pairs"]].sum()))
 
-    def _damping(self) -> float:
-        """Velocity factor per half kick of the background drag (1.0 without it)."""
-        return math.exp(-0.5 * self.drag * self.dt) if self.drag > 0.0 else 1.0
-
     def _half_kick(self) -> None:
         d, g = self.d, self.gravity
         launch(half_kick, self.n, d["velocity"], d["angular_velocity"], d["force"], d["torque"],
                d["rolling"], d["mass"], d["inertia"], g[0], g[1], g[2], 0.5 * self.dt,
                self._damping(), d["active"], self.options.rolling_limiter)  # fmt: skip
-
-    def step(self) -> None:
-        """Advance one time step."""
-        self._advance()
-        self.synchronize()
+        self._changed()
 
     def _advance(self) -> None:
         d = self.d
@@ -510,15 +427,8 @@ class CudaSimulation:
         self._kick_pending = False
         self._changed()
         self._stage("integrate", t0)
-        self.time += self.dt
-        self.steps += 1
-        if not math.isfinite(moved2):
-            raise FloatingPointError(
-                f"particle positions became non-finite at step {self.steps} (t = {self.time} s): "
-                "two particle centres coincide or the time step is far too large"
-            )
-        if moved2 > (0.5 * self.neighbors.skin) ** 2:
-            self._rebuild(self._identity(n), n, keep_forces=False)
+        if self._count_step(moved2):
+            self._rebuild_in_place(keep_forces=False)
         series = self._series
         row = -1
         if self.steps % series.every == 0:
@@ -527,17 +437,13 @@ class CudaSimulation:
             row = len(self._pending)
             self._pending.append(self.steps)
             series.time.append(self.time)
-            series.positions.append(
-                np.array([g.reference_point(self.time) for g in self.geometry.geometries])
-            )
+            series.positions.append(self._reference_points())
         self._compute_forces(row)
         self._kick_pending = True
-        if self.freezing is not None and self.steps % self.freezing.check_interval == 0:
-            self._wake()
-        for every, recorder in self.recorders:
-            if self.steps % every == 0:
-                self.synchronize()
-                recorder(self)
+        self._wake_and_record()
+
+    def _rebuild_in_place(self, keep_forces: bool = True) -> None:
+        self._rebuild(self._identity(self.n), self.n, keep_forces)
 
     # ----------------------------------------------------------------- freezing
     def freeze(self, settings: Freezing) -> int:
@@ -564,8 +470,6 @@ class CudaSimulation:
         """Particles that move (all of them unless some are frozen)."""
         return int(np.count_nonzero(self._p["active"])) if self.n else 0
 
-    _watched_boxes = Simulation._watched_boxes  # the CPU's boxes, from the same attributes
-
     def _boxes(self):
         """The watched boxes as a device array (B, 6): lo, hi."""
         boxes = self._watched_boxes()
@@ -590,55 +494,6 @@ class CudaSimulation:
                    d["active"], near, d["resting"], settings.sleep_speed**2, checks)  # fmt: skip
         self._changed()
 
-    def add_recorder(self, callback: Callable, interval: float) -> None:
-        """Call ``callback(sim)`` every *interval* seconds of simulated time."""
-        self.recorders.append((max(1, round(interval / self.dt)), callback))
-
-    def add_event(self, at_time: float, callback: Callable) -> None:
-        """Call ``callback(sim)`` once, at the first step reaching *at_time* (s)."""
-        self.events.append((float(at_time), callback))
-        self.events.sort(key=lambda e: e[0])
-
-    def _fire_events(self) -> None:
-        while self.events and self.events[0][0] <= self.time + 0.5 * self.dt:
-            self.synchronize()
-            _, callback = self.events.pop(0)
-            callback(self)
-
-    def run(self, duration: float, progress: bool | None = None, label: str = "DEM") -> None:
-        """Advance *duration* seconds of simulated time."""
-        if not duration >= 0.0:
-            raise InputError("duration", duration, ">= 0")
-        self.run_until(None, duration, progress=progress, label=label)
-
-    def run_until(
-        self,
-        condition: Callable | None,
-        max_duration: float,
-        check_interval: float | None = None,
-        progress: bool | None = None,
-        label: str = "DEM",
-    ) -> bool:
-        """Step until ``condition(sim)`` is true (checked every *check_interval* s) or
-        *max_duration* s have passed; return whether the condition was met."""
-        n_steps = math.ceil(max_duration / self.dt - 1e-9)
-        check = max(1, round((check_interval or self.dt) / self.dt))
-        bar = _Progress(label, n_steps * self.dt, self, progress)
-        met = False
-        with bar:
-            for k in range(n_steps):
-                self._fire_events()
-                self._advance()
-                if condition is not None and (k + 1) % check == 0:
-                    self.synchronize()
-                    if condition(self):
-                        met = True
-                        break
-                if k % 50 == 0:
-                    bar.update(k + 1)
-            self.synchronize()
-        return met
-
     # ----------------------------------------------------------------- state
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Everything a restart needs, by name, as host arrays in the CPU's layout."""
@@ -647,11 +502,6 @@ class CudaSimulation:
         out.update(self.neighbors.arrays())
         out.update(self.geometry.arrays())
         return out
-
-    def state_meta(self) -> dict:
-        """Scalars a restart needs."""
-        return {"time": self.time, "steps": self.steps, "dt": self.dt,
-                "lost_particles": self.lost_particles, "skin": self.neighbors.skin}  # fmt: skip
 
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         """Restore a state saved with :meth:`state_arrays` (on either backend) into a
@@ -672,23 +522,11 @@ class CudaSimulation:
                             arrays["nbr_spring"])  # fmt: skip
         self.geometry.load_arrays(arrays, n)
         self.r_max = float(np.max(arrays["radius"])) if n else 0.0
-        self.time = float(meta["time"])
-        self.steps = int(meta["steps"])
-        self.dt = float(meta["dt"])
-        self.lost_particles = int(meta.get("lost_particles", 0))
-        self._kick_pending = False
+        self._restore_meta(meta)
         self._counted_step = -1
         self._pending = []
         self._changed()
-        saved_skin = float(meta.get("skin", self.neighbors.skin))
-        if not self._skin_given:
-            self.neighbors.skin = self.geometry.skin = saved_skin
-        elif saved_skin != self.neighbors.skin:
-            self._rebuild(self._identity(n), n)
-
-    def kinetic_energy(self) -> float:
-        """Kinetic energy of all particles, J."""
-        return self.particles.kinetic_energy()
+        self._restore_skin(meta)
 
 
 @cuda.jit
