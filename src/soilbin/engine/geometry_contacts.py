@@ -69,20 +69,14 @@ class GeometryContacts:
     def __init__(
         self, geometries, capacity: int | None = None, skin: float = 0.0, history_width: int = 3
     ):
-        names = [g.name for g in geometries]
-        if len(set(names)) != len(names):
-            raise InputError("geometries", names, "unique names")
         self.geometries = list(geometries)
+        self.planes, self.cylinders, self.meshes, self.index = sort_geometries(self.geometries)
         if capacity is not None and int(capacity) < 1:
             raise InputError("run.geometry_capacity", capacity, "an integer >= 1 (or unset)")
         self.fixed_capacity = capacity is not None
         self.capacity = int(capacity) if capacity is not None else INITIAL_SLOTS
         self.history_width = int(history_width)
         self._empty_history()
-        self.planes = [g for g in self.geometries if isinstance(g, Plane)]
-        self.cylinders = [g for g in self.geometries if isinstance(g, Cylinder)]
-        self.meshes = [g for g in self.geometries if isinstance(g, TriangleMesh)]
-        self.index = {g.name: k for k, g in enumerate(self.geometries)}
         n_tri = sum(len(m.faces) for m in self.meshes)
         self.tri_geom = np.empty(n_tri, np.int64)
         at = 0
@@ -148,45 +142,21 @@ class GeometryContacts:
             tri = np.zeros((0, 3, 3))
         return pp.reshape(-1, 3), pn.reshape(-1, 3), cb.reshape(-1, 3), ca.reshape(-1, 3), tri
 
-    def _allowances(self):
-        """Travel allowance (m) of each plane, cylinder and of the meshes: none for a
-        geometry that is still now, ``TRAVEL`` skins for a moving one."""
-
-        def allowance(geometry):
-            return 0.0 if geometry.motion.is_still else TRAVEL * self.skin
-
-        planes = np.array([allowance(g) for g in self.planes], float)
-        cylinders = np.array([allowance(g) for g in self.cylinders], float)
-        meshes = max((allowance(g) for g in self.meshes), default=0.0)
-        return planes, cylinders, meshes
-
     def _moved_too_far(self, placement) -> bool:
         """Has some geometry gone past its travel allowance (or turned) since the near
         particles were found?"""
-        pp, pn, cb, ca, tri = placement
-        pp0, pn0, cb0, ca0, tri0 = self._found_at
-        planes, cylinders, meshes = self._allowance
-        if not (np.array_equal(pn, pn0) and np.array_equal(ca, ca0)):
-            return True
-        if len(pp) and np.any(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)) > planes):
-            return True
-        if len(cb) and np.any(np.linalg.norm(cb - cb0, axis=1) > cylinders):
+        tri, tri0 = placement[4], self._found_at[4]
+        meshes = self._allowance[2]
+        if walls_moved_too_far(placement, self._found_at, self._allowance):
             return True
         return bool(len(tri) and np.sqrt(((tri - tri0) ** 2).sum(axis=2).max()) > meshes)
 
     def _find_near(self, p, placement, normal) -> None:
         pp, pn, cb, ca, tri = placement
         r_max = float(p["radius"].max())
-        self._allowance = planes, cylinders, meshes = self._allowances()
+        self._allowance = planes, cylinders, meshes = travel_allowances(self, self.skin)
         mesh_margin = self.skin + meshes
-        if len(tri):
-            reach = r_max + mesh_margin
-            extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * reach
-            cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
-            lo, dims, start, items = build_triangle_grid(tri, reach, cell)
-        else:
-            lo, dims, cell = np.zeros(3), np.ones(3, np.int64), 1.0
-            start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
+        lo, dims, cell, start, items = triangle_grid(tri, r_max, mesh_margin)
         radius = np.array([c.radius for c in self.cylinders], float)
         length = np.array([c.length for c in self.cylinders], float)
         mask = near_geometry(p["position"], p["radius"], self.skin + planes, pp, pn,
@@ -218,16 +188,7 @@ class GeometryContacts:
     def _arrays(self, t: float, placement, normal):
         g = len(self.geometries)
         mat = self.material_index
-        vel = np.zeros((max(g, 1), 3))
-        omega = np.zeros((max(g, 1), 3))
-        center = np.zeros((max(g, 1), 3))
-        for k, geo in enumerate(self.geometries):
-            if geo.motion.is_still:
-                center[k] = geo.motion.center
-                continue
-            vel[k] = geo.motion.velocity_at(t)
-            omega[k] = geo.motion.omega_at(t)
-            center[k] = geo.reference_point(t)
+        vel, omega, center = geometry_motion(self.geometries, t, max(g, 1))
         pp, pn, cb, ca, tri = placement
         planes = (pp, pn, self._plane_geom)
         cylinders = (
@@ -299,12 +260,7 @@ class GeometryContacts:
     def _widen(self, needed: int) -> None:
         """Give every particle at least *needed* contact slots (history kept), or raise when
         the capacity is fixed."""
-        if self.fixed_capacity:
-            raise CapacityError(
-                f"geometry contact capacity {self.capacity} per particle exceeded: a particle "
-                f"touches {needed} geometry features at once; raise run.geometry_capacity or "
-                "leave it unset (the slots then grow)", "run.geometry_capacity", needed,
-            )  # fmt: skip
+        refuse_fixed_capacity(self, needed)
         wider = max(needed, 2 * self.capacity)
         log.info("geometry contact slots widened %d -> %d per particle", self.capacity, wider)
         m, extra = len(self.rows), wider - self.capacity
@@ -362,6 +318,93 @@ class GeometryContacts:
         self.key = _columns(self.key, width)
         self.delta0 = _columns(self.delta0, width)
         self.spring = _columns(self.spring, width)
+
+
+def sort_geometries(geometries: list):
+    """The planes, cylinders and triangle meshes among *geometries*, and each geometry's
+    index by name (names must be unique).
+
+    Examples
+    --------
+    >>> floor = Plane("floor", 0, point=(0, 0, 0), normal=(0, 0, 1))
+    >>> sort_geometries([floor])[3]
+    {'floor': 0}
+    """
+    names = [g.name for g in geometries]
+    if len(set(names)) != len(names):
+        raise InputError("geometries", names, "unique names")
+    planes = [g for g in geometries if isinstance(g, Plane)]
+    cylinders = [g for g in geometries if isinstance(g, Cylinder)]
+    meshes = [g for g in geometries if isinstance(g, TriangleMesh)]
+    return planes, cylinders, meshes, {g.name: k for k, g in enumerate(geometries)}
+
+
+def travel_allowances(contacts, skin: float):
+    """Travel allowance (m) of each plane and cylinder of *contacts* (the ``planes``,
+    ``cylinders`` and ``meshes`` it holds) and of its meshes: none for a geometry that is
+    still now, ``TRAVEL`` × *skin* (m) for a moving one."""
+
+    def allowance(geometry):
+        return 0.0 if geometry.motion.is_still else TRAVEL * skin
+
+    planes = np.array([allowance(g) for g in contacts.planes], float)
+    cylinders = np.array([allowance(g) for g in contacts.cylinders], float)
+    meshes = max((allowance(g) for g in contacts.meshes), default=0.0)
+    return planes, cylinders, meshes
+
+
+def walls_moved_too_far(placement, found_at, allowance) -> bool:
+    """Has a plane or cylinder gone past its travel allowance (m), or turned, between the
+    placements *found_at* and *placement* (plane points and normals, cylinder bases and axes
+    first)?"""
+    pp, pn, cb, ca = placement[:4]
+    pp0, pn0, cb0, ca0 = found_at[:4]
+    planes, cylinders = allowance[:2]
+    if not (np.array_equal(pn, pn0) and np.array_equal(ca, ca0)):
+        return True
+    if len(pp) and np.any(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)) > planes):
+        return True
+    return bool(len(cb) and np.any(np.linalg.norm(cb - cb0, axis=1) > cylinders))
+
+
+def triangle_grid(tri: np.ndarray, r_max: float, mesh_margin: float):
+    """The grid of triangles *tri* (m) for particles of radius up to *r_max* (m) within
+    *mesh_margin* (m): ``(lo, dims, cell, start, items)`` of :func:`build_triangle_grid`, a
+    one-cell empty grid without triangles."""
+    if len(tri):
+        reach = r_max + mesh_margin
+        extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * reach
+        cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
+        lo, dims, start, items = build_triangle_grid(tri, reach, cell)
+        return lo, dims, cell, start, items
+    return np.zeros(3), np.ones(3, np.int64), 1.0, np.zeros(2, np.int64), np.zeros(0, np.int64)
+
+
+def geometry_motion(geometries: list, t: float, rows: int):
+    """Velocity (m/s), angular velocity (rad/s) and reference point (m) of each geometry at
+    *t* (s), as three (rows, 3) arrays (zero past the geometries)."""
+    vel = np.zeros((rows, 3))
+    omega = np.zeros((rows, 3))
+    center = np.zeros((rows, 3))
+    for k, geo in enumerate(geometries):
+        if geo.motion.is_still:
+            center[k] = geo.motion.center
+            continue
+        vel[k] = geo.motion.velocity_at(t)
+        omega[k] = geo.motion.omega_at(t)
+        center[k] = geo.reference_point(t)
+    return vel, omega, center
+
+
+def refuse_fixed_capacity(contacts, needed: int) -> None:
+    """Raise :class:`~soilbin.errors.CapacityError` when *contacts* has a fixed capacity
+    and a particle needs *needed* slots."""
+    if contacts.fixed_capacity:
+        raise CapacityError(
+            f"geometry contact capacity {contacts.capacity} per particle exceeded: a particle "
+            f"touches {needed} geometry features at once; raise run.geometry_capacity or "
+            "leave it unset (the slots then grow)", "run.geometry_capacity", needed,
+        )  # fmt: skip
 
 
 def _columns(a: np.ndarray, width: int) -> np.ndarray:

@@ -35,34 +35,23 @@ import numpy as np
 from soilbin.engine.cuda import geometry_kernels as gk
 from soilbin.engine.cuda.runtime import MAX_BLOCKS, launch
 from soilbin.engine.cuda.scan import exclusive_scan, fill
-from soilbin.engine.geometry_contacts import INITIAL_SLOTS, TRAVEL
-from soilbin.engine.geometry_kernels import build_triangle_grid
+from soilbin.engine.geometry_contacts import (
+    INITIAL_SLOTS,
+    _placed,
+    _turned,
+    _unit,
+    geometry_motion,
+    refuse_fixed_capacity,
+    sort_geometries,
+    travel_allowances,
+    triangle_grid,
+    walls_moved_too_far,
+)
 from soilbin.engine.neighbors import widen_springs
-from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
-from soilbin.errors import CapacityError, InputError
+from soilbin.errors import InputError
 
 RECORD_ROWS = 512  # force-series rows kept on the device before they are copied to the host
 log = logging.getLogger("soilbin")
-
-
-def _unit(v) -> np.ndarray:
-    v = np.asarray(v, float)
-    length = np.linalg.norm(v)
-    if length == 0.0:
-        raise InputError("axis", v.tolist(), "a non-zero vector")
-    return v / length
-
-
-def _placed(geometry, point, t: float):
-    if geometry.motion.is_still:
-        return point
-    return geometry.transform(np.array([point], float), t)[0]
-
-
-def _turned(geometry, direction, t: float):
-    if not any(geometry.motion.angular_velocity):
-        return direction
-    return geometry.motion.rotation(t) @ direction
 
 
 class DeviceGeometryContacts:
@@ -87,22 +76,16 @@ class DeviceGeometryContacts:
 
     def __init__(self, pool, geometries, capacity: int | None = None, skin: float = 0.0,
                  history_width: int = 3):  # fmt: skip
-        names = [g.name for g in geometries]
-        if len(set(names)) != len(names):
-            raise InputError("geometries", names, "unique names")
+        self.geometries = list(geometries)
+        self.planes, self.cylinders, self.meshes, self.index = sort_geometries(self.geometries)
         if capacity is not None and not 1 <= int(capacity) <= gk.MAX_SLOTS:
             raise InputError("run.geometry_capacity", capacity,
                              f"1..{gk.MAX_SLOTS} on run.backend 'cuda' (or unset)")  # fmt: skip
         self.pool = pool
-        self.geometries = list(geometries)
         self.fixed_capacity = capacity is not None
         self.capacity = int(capacity) if capacity is not None else INITIAL_SLOTS
         self.history_width = int(history_width)
         self.skin = float(skin)
-        self.planes = [g for g in self.geometries if isinstance(g, Plane)]
-        self.cylinders = [g for g in self.geometries if isinstance(g, Cylinder)]
-        self.meshes = [g for g in self.geometries if isinstance(g, TriangleMesh)]
-        self.index = {g.name: k for k, g in enumerate(self.geometries)}
         from numba import cuda
 
         n_tri = sum(len(m.faces) for m in self.meshes)
@@ -253,17 +236,7 @@ class DeviceGeometryContacts:
     def _upload(self, t: float, placement) -> None:
         pp, pn, cb, ca, meshes = placement
         values = {"pp": pp, "pn": pn, "cb": cb, "ca": ca}
-        g = len(self.geometries)
-        vel = np.zeros((g, 3))
-        omega = np.zeros((g, 3))
-        center = np.zeros((g, 3))
-        for k, geo in enumerate(self.geometries):
-            if geo.motion.is_still:
-                center[k] = geo.motion.center
-                continue
-            vel[k] = geo.motion.velocity_at(t)
-            omega[k] = geo.motion.omega_at(t)
-            center[k] = geo.reference_point(t)
+        vel, omega, center = geometry_motion(self.geometries, t, len(self.geometries))
         values.update(vel=vel, omega=omega, center=center)
         shift = np.zeros((len(self.meshes), 7))
         for k, placed in enumerate(meshes):
@@ -287,24 +260,10 @@ class DeviceGeometryContacts:
                 launch(gk.triangle_normals, self.n_tri, self._d_tri, self._d_normal)
                 self._placed_still = all_still
 
-    def _allowances(self):
-        def allowance(geometry):
-            return 0.0 if geometry.motion.is_still else TRAVEL * self.skin
-
-        planes = np.array([allowance(g) for g in self.planes], float)
-        cylinders = np.array([allowance(g) for g in self.cylinders], float)
-        meshes = max((allowance(g) for g in self.meshes), default=0.0)
-        return planes, cylinders, meshes
-
     def _moved_too_far(self, placement) -> bool:
-        pp, pn, cb, ca, meshes = placement
-        pp0, pn0, cb0, ca0, meshes0 = self._found_at
-        planes, cylinders, allowance = self._allowance
-        if not (np.array_equal(pn, pn0) and np.array_equal(ca, ca0)):
-            return True
-        if len(pp) and np.any(np.abs(np.einsum("ij,ij->i", pp - pp0, pn)) > planes):
-            return True
-        if len(cb) and np.any(np.linalg.norm(cb - cb0, axis=1) > cylinders):
+        meshes, meshes0 = placement[4], self._found_at[4]
+        allowance = self._allowance[2]
+        if walls_moved_too_far(placement, self._found_at, self._allowance):
             return True
         for now, then in zip(meshes, meshes0, strict=True):
             if now[0] == "turning":
@@ -320,17 +279,10 @@ class DeviceGeometryContacts:
 
         pool = self.pool
         meshes = placement[4]
-        self._allowance = planes, cylinders, mesh_allowance = self._allowances()
+        self._allowance = planes, cylinders, mesh_allowance = travel_allowances(self, self.skin)
         mesh_margin = self.skin + mesh_allowance
         tri = self._host_triangles(meshes)
-        if len(tri):
-            reach = r_max + mesh_margin
-            extent = np.ptp(tri.reshape(-1, 3), axis=0) + 2 * reach
-            cell = max(2.0 * r_max, float(np.cbrt(np.prod(extent) / 4e6)))
-            lo, dims, start, items = build_triangle_grid(tri, reach, cell)
-        else:
-            lo, dims, cell = np.zeros(3), np.ones(3, np.int64), 1.0
-            start, items = np.zeros(2, np.int64), np.zeros(0, np.int64)
+        lo, dims, cell, start, items = triangle_grid(tri, r_max, mesh_margin)
         grid = (float(lo[0]), float(lo[1]), float(lo[2]), float(cell), int(dims[0]),
                 int(dims[1]), int(dims[2]))  # fmt: skip
         d_start = cuda.to_device(start)
@@ -419,12 +371,7 @@ class DeviceGeometryContacts:
         """Give every particle at least *needed* contact slots (history, and the slot loads of
         the *m* near particles computed so far, kept); return the widened load records. Raises
         when the capacity is fixed, or past the device's ``MAX_SLOTS``."""
-        if self.fixed_capacity:
-            raise CapacityError(
-                f"geometry contact capacity {self.capacity} per particle exceeded: a particle "
-                f"touches {needed} geometry features at once; raise run.geometry_capacity or "
-                "leave it unset (the slots then grow)", "run.geometry_capacity", needed,
-            )  # fmt: skip
+        refuse_fixed_capacity(self, needed)
         wider = min(max(needed, 2 * self.capacity), gk.MAX_SLOTS)
         if wider <= self.capacity:
             raise InputError(
