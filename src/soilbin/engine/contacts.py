@@ -207,6 +207,17 @@ def _pad(nb, S):
     return full
 
 
+@njit(cache=True, inline="always")
+def _add_opposite(a, i, j, x, y, z):
+    """Add the vector (*x*, *y*, *z*) to row *i* of *a* and its opposite to row *j*."""
+    a[i, 0] += x
+    a[i, 1] += y
+    a[i, 2] += z
+    a[j, 0] -= x
+    a[j, 1] -= y
+    a[j, 2] -= z
+
+
 @njit(cache=True)
 def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
     for b in range(nb):
@@ -220,12 +231,7 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
         fx = S[OUT + 0 * ROW + b]
         fy = S[OUT + 1 * ROW + b]
         fz = S[OUT + 2 * ROW + b]
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[i, 2] += fz
-        force[j, 0] -= fx
-        force[j, 1] -= fy
-        force[j, 2] -= fz
+        _add_opposite(force, i, j, fx, fy, fz)
         ai = S[OUT + 6 * ROW + b]
         aj = S[OUT + 7 * ROW + b]
         tx = S[OUT + 3 * ROW + b]
@@ -250,12 +256,7 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
             mx += S[OUT + 16 * ROW + b]
             my += S[OUT + 17 * ROW + b]
             mz += S[OUT + 18 * ROW + b]
-            torque[i, 0] += mx
-            torque[i, 1] += my
-            torque[i, 2] += mz
-            torque[j, 0] -= mx
-            torque[j, 1] -= my
-            torque[j, 2] -= mz
+            _add_opposite(torque, i, j, mx, my, mz)
 
 
 @njit(parallel=True, cache=True)
