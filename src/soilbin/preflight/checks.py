@@ -532,12 +532,8 @@ def check_packing(scenario, threads: int | None = None, memory_limit: float | No
     Parameters
     ----------
     scenario : soilbin.experiments.packing.PackingScenario
-    threads : int, optional
-        Engine threads (default: every core).
-    memory_limit : float, optional
-        Bytes the test may use (default: this machine's memory; ``math.inf`` skips the check).
-    prefix : str
-        Where the test's table sits in a larger file (``packing.`` in a calibration).
+    threads, memory_limit, prefix
+        As for :func:`check_repose` (the prefix is ``packing.`` in a calibration).
 
     Examples
     --------
