@@ -76,10 +76,15 @@ def _require_positive(field: str, value: float) -> float:
     return float(value)
 
 
-def _require_rake(rake_angle_deg: float) -> float:
-    if not (isinstance(rake_angle_deg, int | float) and 0 < rake_angle_deg < 90):
-        raise InputError("rake_angle_deg", rake_angle_deg, "an angle in (0, 90) degrees")
-    return float(rake_angle_deg)
+def _require_angle(field: str, value: float) -> float:
+    if not (isinstance(value, int | float) and 0 < value < 90):
+        raise InputError(field, value, "an angle in (0, 90) degrees")
+    return float(value)
+
+
+def _require_widths(shank_width: float, share_width: float) -> tuple[float, float]:
+    return (_require_positive("shank_width", shank_width),
+            _require_positive("share_width", share_width))  # fmt: skip
 
 
 def share_side_view(
@@ -109,7 +114,7 @@ def share_side_view(
     >>> round(share_side_view(35.0).area, 6)  # L3 × t
     0.00165
     """
-    alpha = np.radians(_require_rake(rake_angle_deg))
+    alpha = np.radians(_require_angle("rake_angle_deg", rake_angle_deg))
     length = _require_positive("share_length", share_length)
     thickness = _require_positive("share_thickness", share_thickness)
     nose = thickness / np.cos(alpha)
@@ -252,8 +257,7 @@ def build_conventional_shank(
     >>> bool(mesh.is_watertight), [round(float(v), 3) for v in mesh.bounds[1]]
     (True, [0.0, 0.02, 0.35])
     """
-    width = _require_positive("shank_width", shank_width)
-    share_w = _require_positive("share_width", share_width)
+    width, share_w = _require_widths(shank_width, share_width)
     plate, share = conventional_side_view(
         rake_angle_deg,
         shank_length=shank_length,
@@ -301,9 +305,7 @@ def default_claw_arcs(
     r1 = _require_positive("front_radius", front_radius)
     r2 = _require_positive("back_radius", back_radius)
     chord = _require_positive("top_chord", top_chord)
-    if not (isinstance(tip_angle_deg, int | float) and 0 < tip_angle_deg < 90):
-        raise InputError("tip_angle_deg", tip_angle_deg, "an angle in (0, 90) degrees")
-    psi1 = np.radians(90.0 - tip_angle_deg)
+    psi1 = np.radians(90.0 - _require_angle("tip_angle_deg", tip_angle_deg))
     setback = chord + r1 * (1.0 - np.cos(psi1))  # the back edge's vertical part behind the tip
     cos_psi2 = 1.0 - setback / r2
     if not 0.0 <= cos_psi2 < np.cos(psi1):
@@ -452,16 +454,20 @@ def claw_band_side_view(
     length = float(data["length_m"])
     height = length if shank_length is None else _require_positive("shank_length", shank_length)
     factor = height / length
-    inner = np.asarray(data["inner"]["coefficients"], dtype=float)
-    outer = np.asarray(data["outer"]["coefficients"], dtype=float)
-
-    def front(z):
-        return factor * np.polyval(inner, np.asarray(z) / factor)
-
-    def back(z):
-        return factor * np.polyval(outer, np.asarray(z) / factor)
-
+    front = _scaled_edge(data["inner"]["coefficients"], factor)
+    back = _scaled_edge(data["outer"]["coefficients"], factor)
     return _band_polygon(front, back, height)
+
+
+def _scaled_edge(coefficients, factor: float) -> Callable[[np.ndarray], np.ndarray]:
+    """The edge x = p(z) of a profile (polynomial *coefficients*, highest power first, m)
+    scaled uniformly by *factor*, as x(z) [m]."""
+    poly = np.asarray(coefficients, dtype=float)
+
+    def edge(z):
+        return factor * np.polyval(poly, np.asarray(z) / factor)
+
+    return edge
 
 
 def bioinspired_side_view(
@@ -572,8 +578,7 @@ def build_bioinspired_shank(
     """
     if shank_width is None:
         shank_width = 0.025 if profile is None else float(load_profile(profile)["width_m"])
-    width = _require_positive("shank_width", shank_width)
-    share_w = _require_positive("share_width", share_width)
+    width, share_w = _require_widths(shank_width, share_width)
     band, share = bioinspired_side_view(
         rake_angle_deg,
         profile,
