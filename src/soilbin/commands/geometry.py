@@ -5,10 +5,18 @@ from __future__ import annotations
 import json
 import warnings
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
 from soilbin.errors import InputError
+
+# the options the shank commands share
+MeshOut = Annotated[Path, typer.Option(help="Mesh file to write (.stl, .obj, .ply).")]
+Rake = Annotated[float, typer.Option(help="Share rake angle α [deg].")]
+ClawProfile = Annotated[
+    Path, typer.Option(help="profile.json; the built-in claw curve if omitted.")
+]
 
 
 def _numbers(text: str, count: int, field: str) -> tuple[float, ...]:
@@ -98,10 +106,7 @@ def register(app: typer.Typer) -> None:
     app.add_typer(shank_app, name="shank")
 
     @shank_app.command("conventional")
-    def shank_conventional(
-        out: Path = typer.Option(..., help="Mesh file to write (.stl, .obj, .ply)."),
-        rake: float = typer.Option(35.0, help="Share rake angle α [deg]."),
-    ) -> None:
+    def shank_conventional(out: MeshOut, rake: Rake = 35.0) -> None:
         """The conventional straight chisel shank with its share."""
         from soilbin.geometry import build_conventional_shank, describe_tool_mesh, save_tool_mesh
 
@@ -109,13 +114,7 @@ def register(app: typer.Typer) -> None:
         _report(save_tool_mesh(mesh, out), describe_tool_mesh(mesh))
 
     @shank_app.command("bioinspired")
-    def shank_bioinspired(
-        out: Path = typer.Option(..., help="Mesh file to write (.stl, .obj, .ply)."),
-        rake: float = typer.Option(35.0, help="Share rake angle α [deg]."),
-        profile: Path = typer.Option(
-            None, help="profile.json; the built-in claw curve if omitted."
-        ),
-    ) -> None:
+    def shank_bioinspired(out: MeshOut, rake: Rake = 35.0, profile: ClawProfile = None) -> None:
         """The claw-curved (bioinspired) shank with its share."""
         from soilbin.geometry import build_bioinspired_shank, describe_tool_mesh, save_tool_mesh
 
@@ -125,10 +124,8 @@ def register(app: typer.Typer) -> None:
     @shank_app.command("figure")
     def shank_figure(
         out: Path = typer.Option(..., help="PNG to write."),
-        rake: float = typer.Option(35.0, help="Share rake angle α [deg]."),
-        profile: Path = typer.Option(
-            None, help="profile.json; the built-in claw curve if omitted."
-        ),
+        rake: Rake = 35.0,
+        profile: ClawProfile = None,
     ) -> None:
         """Side profiles of both shanks, with the paper's Figure 4 parameters marked."""
         from soilbin.geometry.figures import plot_shank_side_profiles
