@@ -41,6 +41,14 @@ KEY_TRIANGLE = 2 << 40
 COS_SAME_FACE = 0.9999  # normals within 0.8°: the same plane of a mesh
 
 
+@njit(cache=True, inline="always")
+def _edge_projections(tri, k, px, py, pz, abx, aby, abz, acx, acy, acz):
+    """(p − v) · ab and (p − v) · ac for vertex *k* (0–2) of triangle *tri* and its edge
+    vectors ab = (*abx*, *aby*, *abz*) and ac = (*acx*, *acy*, *acz*) (m²)."""
+    qx, qy, qz = px - tri[k, 0], py - tri[k, 1], pz - tri[k, 2]
+    return abx * qx + aby * qy + abz * qz, acx * qx + acy * qy + acz * qz
+
+
 @njit(cache=True)
 def closest_point_on_triangle(px, py, pz, tri):
     """Closest point of triangle *tri* (3, 3) to p and its region (0 = face interior).
@@ -56,23 +64,17 @@ def closest_point_on_triangle(px, py, pz, tri):
     ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
     abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az
     acx, acy, acz = tri[2, 0] - ax, tri[2, 1] - ay, tri[2, 2] - az
-    apx, apy, apz = px - ax, py - ay, pz - az
-    d1 = abx * apx + aby * apy + abz * apz
-    d2 = acx * apx + acy * apy + acz * apz
+    d1, d2 = _edge_projections(tri, 0, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d1 <= 0.0 and d2 <= 0.0:
         return ax, ay, az, 1
-    bpx, bpy, bpz = px - tri[1, 0], py - tri[1, 1], pz - tri[1, 2]
-    d3 = abx * bpx + aby * bpy + abz * bpz
-    d4 = acx * bpx + acy * bpy + acz * bpz
+    d3, d4 = _edge_projections(tri, 1, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d3 >= 0.0 and d4 <= d3:
         return tri[1, 0], tri[1, 1], tri[1, 2], 2
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         s = d1 / (d1 - d3)
         return ax + s * abx, ay + s * aby, az + s * abz, 4
-    cpx, cpy, cpz = px - tri[2, 0], py - tri[2, 1], pz - tri[2, 2]
-    d5 = abx * cpx + aby * cpy + abz * cpz
-    d6 = acx * cpx + acy * cpy + acz * cpz
+    d5, d6 = _edge_projections(tri, 2, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d6 >= 0.0 and d5 <= d6:
         return tri[2, 0], tri[2, 1], tri[2, 2], 3
     vb = d5 * d2 - d1 * d6
@@ -181,29 +183,30 @@ def _add_candidate(
     for s in range(min(m, cap)):
         if bg[s] == g and bface[s] == face and bkey[s] >= KEY_TRIANGLE and key >= KEY_TRIANGLE:
             if face == 0 or nx * bn[s, 0] + ny * bn[s, 1] + nz * bn[s, 2] > COS_SAME_FACE:
-                if delta > bd[s]:
-                    bkey[s] = key
-                    bq[s, 0] = qx
-                    bq[s, 1] = qy
-                    bq[s, 2] = qz
-                    bn[s, 0] = nx
-                    bn[s, 1] = ny
-                    bn[s, 2] = nz
-                    bd[s] = delta
+                if delta > bd[s]:  # the same geometry and kind: only the rest changes
+                    _put_candidate(s, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg,
+                                   bface, bq, bn, bd)  # fmt: skip
                 return m
     if m >= cap:
         return m + 1
-    bkey[m] = key
-    bg[m] = g
-    bface[m] = face
-    bq[m, 0] = qx
-    bq[m, 1] = qy
-    bq[m, 2] = qz
-    bn[m, 0] = nx
-    bn[m, 1] = ny
-    bn[m, 2] = nz
-    bd[m] = delta
+    _put_candidate(m, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd)
     return m + 1
+
+
+@njit(cache=True, inline="always")
+def _put_candidate(s, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd):
+    """Write a contact into slot *s* of the candidate buffers: its key, geometry, kind (1 face,
+    0 edge/vertex), contact point (m), overlap (m) and normal."""
+    bkey[s] = key
+    bg[s] = g
+    bface[s] = face
+    bq[s, 0] = qx
+    bq[s, 1] = qy
+    bq[s, 2] = qz
+    bn[s, 0] = nx
+    bn[s, 1] = ny
+    bn[s, 2] = nz
+    bd[s] = delta
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
