@@ -27,31 +27,22 @@ import math
 
 from numba import cuda, float64, int64
 
-from soilbin.engine.cuda.laws import device
+from soilbin.engine.cuda.laws import (
+    d_apply_face_priority,
+    d_gather_candidates,
+    d_geometry_contact,
+    d_grid_cell,
+    d_near_walls,
+    d_record_load,
+    d_store_history,
+    d_triangle_within,
+)
 from soilbin.engine.cuda.runtime import THREADS
 from soilbin.engine.cuda.scan import block_max
-from soilbin.engine.geometry_kernels import (
-    _apply_face_priority,
-    _gather_candidates,
-    _geometry_contact,
-    _grid_cell,
-    _near_walls,
-    _record_load,
-    _store_history,
-    _triangle_within,
-)
 
 MAX_SLOTS = 16  # geometry contacts one particle may hold on the device
 _BCAP = 2 * MAX_SLOTS
 
-d_gather_candidates = device(_gather_candidates)
-d_apply_face_priority = device(_apply_face_priority)
-d_geometry_contact = device(_geometry_contact)
-d_near_walls = device(_near_walls)
-d_grid_cell = device(_grid_cell)
-d_triangle_within = device(_triangle_within)
-d_record_load = device(_record_load)
-d_store_history = device(_store_history)
 GROUP = 32  # near particles (then groups) summed per thread in the geometry force reduction
 N_RECORD = 7  # per contact slot: force on the geometry (3), its torque (3), geometry index
 

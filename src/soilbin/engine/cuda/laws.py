@@ -16,7 +16,17 @@ import types
 
 from numba import cuda
 
-from soilbin.engine.geometry_kernels import closest_point_on_triangle
+from soilbin.engine.geometry_kernels import (
+    _apply_face_priority,
+    _gather_candidates,
+    _geometry_contact,
+    _grid_cell,
+    _near_walls,
+    _record_load,
+    _store_history,
+    _triangle_within,
+    closest_point_on_triangle,
+)
 from soilbin.engine.laws.contact import soil_contact
 from soilbin.engine.laws.rolling import (
     apply_rolling_resistance,
@@ -61,3 +71,11 @@ d_rolling_damping_torque = device(rolling_damping_torque)
 d_rolling_inertia = device(rolling_inertia)
 d_apply_rolling_resistance = device(apply_rolling_resistance)
 d_closest_point_on_triangle = device(closest_point_on_triangle)
+d_gather_candidates = device(_gather_candidates)
+d_apply_face_priority = device(_apply_face_priority)
+d_geometry_contact = device(_geometry_contact)
+d_near_walls = device(_near_walls)
+d_grid_cell = device(_grid_cell)
+d_triangle_within = device(_triangle_within)
+d_record_load = device(_record_load)
+d_store_history = device(_store_history)
