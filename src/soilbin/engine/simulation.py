@@ -520,6 +520,7 @@ class Simulation(SimulationBase):
         self._wake_and_record()
 
     def _rebuild_in_place(self, keep_forces: bool = True) -> None:
+        """Build the list again over the particles as they are (each its own source)."""
         self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces)
 
     # ----------------------------------------------------------------- freezing

@@ -443,6 +443,7 @@ class CudaSimulation(SimulationBase):
         self._wake_and_record()
 
     def _rebuild_in_place(self, keep_forces: bool = True) -> None:
+        """Build the list again over the particles as they are (each its own source)."""
         self._rebuild(self._identity(self.n), self.n, keep_forces)
 
     # ----------------------------------------------------------------- freezing
