@@ -22,6 +22,8 @@ edge/vertex contacts act only on centres in front of the face.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -39,6 +41,14 @@ KEY_TRIANGLE = 2 << 40
 COS_SAME_FACE = 0.9999  # normals within 0.8°: the same plane of a mesh
 
 
+@njit(cache=True, inline="always")
+def _edge_projections(tri, k, px, py, pz, abx, aby, abz, acx, acy, acz):
+    """(p − v) · ab and (p − v) · ac for vertex *k* (0–2) of triangle *tri* and its edge
+    vectors ab = (*abx*, *aby*, *abz*) and ac = (*acx*, *acy*, *acz*) (m²)."""
+    qx, qy, qz = px - tri[k, 0], py - tri[k, 1], pz - tri[k, 2]
+    return abx * qx + aby * qy + abz * qz, acx * qx + acy * qy + acz * qz
+
+
 @njit(cache=True)
 def closest_point_on_triangle(px, py, pz, tri):
     """Closest point of triangle *tri* (3, 3) to p and its region (0 = face interior).
@@ -54,23 +64,17 @@ def closest_point_on_triangle(px, py, pz, tri):
     ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
     abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az
     acx, acy, acz = tri[2, 0] - ax, tri[2, 1] - ay, tri[2, 2] - az
-    apx, apy, apz = px - ax, py - ay, pz - az
-    d1 = abx * apx + aby * apy + abz * apz
-    d2 = acx * apx + acy * apy + acz * apz
+    d1, d2 = _edge_projections(tri, 0, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d1 <= 0.0 and d2 <= 0.0:
         return ax, ay, az, 1
-    bpx, bpy, bpz = px - tri[1, 0], py - tri[1, 1], pz - tri[1, 2]
-    d3 = abx * bpx + aby * bpy + abz * bpz
-    d4 = acx * bpx + acy * bpy + acz * bpz
+    d3, d4 = _edge_projections(tri, 1, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d3 >= 0.0 and d4 <= d3:
         return tri[1, 0], tri[1, 1], tri[1, 2], 2
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         s = d1 / (d1 - d3)
         return ax + s * abx, ay + s * aby, az + s * abz, 4
-    cpx, cpy, cpz = px - tri[2, 0], py - tri[2, 1], pz - tri[2, 2]
-    d5 = abx * cpx + aby * cpy + abz * cpz
-    d6 = acx * cpx + acy * cpy + acz * cpz
+    d5, d6 = _edge_projections(tri, 2, px, py, pz, abx, aby, abz, acx, acy, acz)
     if d6 >= 0.0 and d5 <= d6:
         return tri[2, 0], tri[2, 1], tri[2, 2], 3
     vb = d5 * d2 - d1 * d6
@@ -179,29 +183,206 @@ def _add_candidate(
     for s in range(min(m, cap)):
         if bg[s] == g and bface[s] == face and bkey[s] >= KEY_TRIANGLE and key >= KEY_TRIANGLE:
             if face == 0 or nx * bn[s, 0] + ny * bn[s, 1] + nz * bn[s, 2] > COS_SAME_FACE:
-                if delta > bd[s]:
-                    bkey[s] = key
-                    bq[s, 0] = qx
-                    bq[s, 1] = qy
-                    bq[s, 2] = qz
-                    bn[s, 0] = nx
-                    bn[s, 1] = ny
-                    bn[s, 2] = nz
-                    bd[s] = delta
+                if delta > bd[s]:  # the same geometry and kind: only the rest changes
+                    _put_candidate(s, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg,
+                                   bface, bq, bn, bd)  # fmt: skip
                 return m
     if m >= cap:
         return m + 1
-    bkey[m] = key
-    bg[m] = g
-    bface[m] = face
-    bq[m, 0] = qx
-    bq[m, 1] = qy
-    bq[m, 2] = qz
-    bn[m, 0] = nx
-    bn[m, 1] = ny
-    bn[m, 2] = nz
-    bd[m] = delta
+    _put_candidate(m, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd)
     return m + 1
+
+
+@njit(cache=True, inline="always")
+def _put_candidate(s, key, g, face, qx, qy, qz, delta, nx, ny, nz, bkey, bg, bface, bq, bn, bd):
+    """Write a contact into slot *s* of the candidate buffers: its key, geometry, kind (1 face,
+    0 edge/vertex), contact point (m), overlap (m) and normal."""
+    bkey[s] = key
+    bg[s] = g
+    bface[s] = face
+    bq[s, 0] = qx
+    bq[s, 1] = qy
+    bq[s, 2] = qz
+    bn[s, 0] = nx
+    bn[s, 1] = ny
+    bn[s, 2] = nz
+    bd[s] = delta
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _gather_candidates(
+    idx, px, py, pz, ri, bcap, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius,
+    cyl_len, cyl_geom, tri, tri_normal, tri_geom, tri_start, tri_items, bkey, bg, bface, bq, bn,
+    bd,
+):  # fmt: skip
+    """The contacts of a particle of radius *ri* (m) centred at (*px*, *py*, *pz*) (m) with the
+    planes, the cylinders and its candidate triangles (near particle *idx*), gathered into the
+    buffers by :func:`_add_candidate`; returns how many there are (more than *bcap*: some did
+    not fit)."""
+    m = 0
+    for p in range(plane_pt.shape[0]):
+        dist = (
+            (px - plane_pt[p, 0]) * plane_n[p, 0]
+            + (py - plane_pt[p, 1]) * plane_n[p, 1]
+            + (pz - plane_pt[p, 2]) * plane_n[p, 2]
+        )
+        if -ri < dist < ri:
+            m = _add_candidate(
+                m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
+                py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
+                -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+    for q in range(cyl_base.shape[0]):
+        rx = px - cyl_base[q, 0]
+        ry = py - cyl_base[q, 1]
+        rz = pz - cyl_base[q, 2]
+        along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+        if along < 0.0 or along > cyl_len[q]:
+            continue
+        ux = rx - along * cyl_axis[q, 0]
+        uy = ry - along * cyl_axis[q, 1]
+        uz = rz - along * cyl_axis[q, 2]
+        rr = math.sqrt(ux * ux + uy * uy + uz * uz)
+        gap = cyl_radius[q] - rr
+        if rr == 0.0 or abs(gap) >= ri:
+            continue
+        sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
+        m = _add_candidate(
+            m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
+            py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
+            sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
+        )  # fmt: skip
+    for s in range(tri_start[idx], tri_start[idx + 1]):
+        t = tri_items[s]
+        fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
+        sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
+              + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
+        if sd >= ri or sd <= -ri:
+            continue
+        qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
+        if region == 0:
+            m = _add_candidate(
+                m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
+                -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+            continue
+        if sd <= 0.0:
+            continue
+        ex, ey, ez = qx - px, qy - py, qz - pz
+        d2 = ex * ex + ey * ey + ez * ez
+        if d2 >= ri * ri or d2 == 0.0:
+            continue
+        dist = math.sqrt(d2)
+        m = _add_candidate(
+            m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
+            ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
+        )  # fmt: skip
+    return m
+
+
+@njit(cache=True, inline="always")
+def _apply_face_priority(m, bcap, bkey, bg, bface, bd):
+    """Drop (overlap −1) the edge/vertex contacts of a mesh that has a face contact here, when
+    all *m* contacts fit the buffers; returns how many contacts are kept (0 when they do not
+    fit)."""
+    keep = 0
+    if m <= bcap:
+        for s in range(m):
+            if not _has_priority(s, m, bface, bg, bkey):
+                bd[s] = -1.0  # dropped (overlaps are positive)
+            keep += bd[s] > 0.0
+    return keep
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _geometry_contact(
+    s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, row, count, v, w, mass,
+    force, torque, mroll, geom_vel, geom_omega, geom_center, pair, dt, model,
+):  # fmt: skip
+    """Contact *s* of the buffers between particle *i* (radius *ri*, m) and geometry *g*: its
+    history from history row *row* (*count* slots held), its force and torque added to the
+    particle, its new history into slot *kept* of ``nkey``, ``nd0``, ``nxi``. *pair*: the
+    material pair's ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``; *model*:
+    ``(coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)``. Returns the
+    force on the particle (N) and the torque on the geometry about its reference point (N·m).
+    """
+    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = pair
+    coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping = model
+    d0 = 0.0
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    rmx = 0.0
+    rmy = 0.0
+    rmz = 0.0
+    for u in range(count):
+        if wkey[row, u] == bkey[s]:
+            d0 = wd0[row, u]
+            sx = wxi[row, u, 0]
+            sy = wxi[row, u, 1]
+            sz = wxi[row, u, 2]
+            if rolling_spring:
+                rmx = wxi[row, u, 3]
+                rmy = wxi[row, u, 4]
+                rmz = wxi[row, u, 5]
+            break
+    nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
+    delta = bd[s]
+    arm = ri - delta
+    ox = bq[s, 0] - geom_center[g, 0]
+    oy = bq[s, 1] - geom_center[g, 1]
+    oz = bq[s, 2] - geom_center[g, 2]
+    gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
+    gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
+    gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
+    vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
+    vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
+    vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
+    fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
+        delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri, k1r, inv_e2, ktf,
+        damp, mu_s, coh, g_star, dt, coh_version, dashpot, use_net, mindlin,
+    )  # fmt: skip
+    nkey[kept] = bkey[s]
+    nd0[kept] = d0
+    nxi[kept, 0] = sx
+    nxi[kept, 1] = sy
+    nxi[kept, 2] = sz
+    fx = -fnet * nx + ftx
+    fy = -fnet * ny + fty
+    fz = -fnet * nz + ftz
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[i, 2] += fz
+    torque[i, 0] += arm * (ny * ftz - nz * fty)
+    torque[i, 1] += arm * (nz * ftx - nx * ftz)
+    torque[i, 2] += arm * (nx * fty - ny * ftx)
+    tgx = -(oy * fz - oz * fy)
+    tgy = -(oz * fx - ox * fz)
+    tgz = -(ox * fy - oy * fx)
+    if rolling_spring:  # type C: R_r = R_i against geometry
+        kr = 2.25 * k1r * ri * mu_r**2 * ri * ri
+        limit = mu_r * ri * flim
+        wrx = w[i, 0] - geom_omega[g, 0]
+        wry = w[i, 1] - geom_omega[g, 1]
+        wrz = w[i, 2] - geom_omega[g, 2]
+        rmx, rmy, rmz = rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, dt, kr,
+                                              limit)  # fmt: skip
+        nxi[kept, 3] = rmx
+        nxi[kept, 4] = rmy
+        nxi[kept, 5] = rmz
+        dmx, dmy, dmz = rolling_damping_torque(
+            rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr, rolling_inertia(mass[i], ri),
+            rolling_damping, limit,
+        )  # fmt: skip
+        torque[i, 0] += rmx + dmx
+        torque[i, 1] += rmy + dmy
+        torque[i, 2] += rmz + dmz
+        tgx -= rmx + dmx
+        tgy -= rmy + dmy
+        tgz -= rmz + dmz
+    else:
+        mroll[i] += mu_r * flim * arm
+    return fx, fy, fz, tgx, tgy, tgz
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
@@ -235,6 +416,7 @@ def geometry_forces(
     nchunks = max(1, min(64, n // 64))
     size = (n + nchunks - 1) // nchunks
     skipped = np.zeros(nchunks, np.int64)
+    model = (coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)
     for c in prange(nchunks):
         bkey = np.empty(bcap, np.int64)
         bg = np.empty(bcap, np.int64)
@@ -253,71 +435,12 @@ def geometry_forces(
                 continue
             ri = radius[i]
             px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-            m = 0
-            for p in range(plane_pt.shape[0]):
-                dist = (
-                    (px - plane_pt[p, 0]) * plane_n[p, 0]
-                    + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                    + (pz - plane_pt[p, 2]) * plane_n[p, 2]
-                )
-                if -ri < dist < ri:
-                    m = _add_candidate(
-                        m, bcap, KEY_PLANE + p, plane_geom[p], 1, px - dist * plane_n[p, 0],
-                        py - dist * plane_n[p, 1], pz - dist * plane_n[p, 2], ri - dist,
-                        -plane_n[p, 0], -plane_n[p, 1], -plane_n[p, 2], bkey, bg, bface, bq, bn, bd,
-                    )  # fmt: skip
-            for q in range(cyl_base.shape[0]):
-                rx = px - cyl_base[q, 0]
-                ry = py - cyl_base[q, 1]
-                rz = pz - cyl_base[q, 2]
-                along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-                if along < 0.0 or along > cyl_len[q]:
-                    continue
-                ux = rx - along * cyl_axis[q, 0]
-                uy = ry - along * cyl_axis[q, 1]
-                uz = rz - along * cyl_axis[q, 2]
-                rr = np.sqrt(ux * ux + uy * uy + uz * uz)
-                gap = cyl_radius[q] - rr
-                if rr == 0.0 or abs(gap) >= ri:
-                    continue
-                sgn = 1.0 if gap >= 0.0 else -1.0  # normal from the particle towards the wall
-                m = _add_candidate(
-                    m, bcap, KEY_CYLINDER + q, cyl_geom[q], 1, px + gap * ux / rr,
-                    py + gap * uy / rr, pz + gap * uz / rr, ri - abs(gap), sgn * ux / rr,
-                    sgn * uy / rr, sgn * uz / rr, bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-            for s in range(tri_start[idx], tri_start[idx + 1]):
-                t = tri_items[s]
-                fnx, fny, fnz = tri_normal[t, 0], tri_normal[t, 1], tri_normal[t, 2]
-                sd = ((px - tri[t, 0, 0]) * fnx + (py - tri[t, 0, 1]) * fny
-                      + (pz - tri[t, 0, 2]) * fnz)  # fmt: skip
-                if sd >= ri or sd <= -ri:
-                    continue
-                qx, qy, qz, region = closest_point_on_triangle(px, py, pz, tri[t])
-                if region == 0:
-                    m = _add_candidate(
-                        m, bcap, KEY_TRIANGLE + t, tri_geom[t], 1, qx, qy, qz, ri - sd,
-                        -fnx, -fny, -fnz, bkey, bg, bface, bq, bn, bd,
-                    )  # fmt: skip
-                    continue
-                if sd <= 0.0:
-                    continue
-                ex, ey, ez = qx - px, qy - py, qz - pz
-                d2 = ex * ex + ey * ey + ez * ez
-                if d2 >= ri * ri or d2 == 0.0:
-                    continue
-                dist = np.sqrt(d2)
-                m = _add_candidate(
-                    m, bcap, KEY_TRIANGLE + t, tri_geom[t], 0, qx, qy, qz, ri - dist,
-                    ex / dist, ey / dist, ez / dist, bkey, bg, bface, bq, bn, bd,
-                )  # fmt: skip
-            # face priority: drop edge/vertex contacts of a mesh that has a face contact here
-            keep = 0
-            if m <= bcap:
-                for s in range(m):
-                    if not _has_priority(s, m, bface, bg, bkey):
-                        bd[s] = -1.0  # dropped (overlaps are positive)
-                    keep += bd[s] > 0.0
+            m = _gather_candidates(
+                idx, px, py, pz, ri, bcap, plane_pt, plane_n, plane_geom, cyl_base, cyl_axis,
+                cyl_radius, cyl_len, cyl_geom, tri, tri_normal, tri_geom, tri_start, tri_items,
+                bkey, bg, bface, bq, bn, bd,
+            )  # fmt: skip
+            keep = _apply_face_priority(m, bcap, bkey, bg, bface, bd)
             if m > bcap or keep > cap:  # the slots are too few: leave it for a wider pass
                 overflow[idx] = max(m, keep)
                 skipped[c] += 1
@@ -327,98 +450,44 @@ def geometry_forces(
                 if bd[s] < 0.0:
                     continue
                 g = bg[s]
-                d0 = 0.0
-                sx = 0.0
-                sy = 0.0
-                sz = 0.0
-                rmx = 0.0
-                rmy = 0.0
-                rmz = 0.0
-                for u in range(wcount[idx]):
-                    if wkey[idx, u] == bkey[s]:
-                        d0 = wd0[idx, u]
-                        sx = wxi[idx, u, 0]
-                        sy = wxi[idx, u, 1]
-                        sz = wxi[idx, u, 2]
-                        if rolling_spring:
-                            rmx = wxi[idx, u, 3]
-                            rmy = wxi[idx, u, 4]
-                            rmz = wxi[idx, u, 5]
-                        break
-                nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
-                delta = bd[s]
-                arm = ri - delta
-                ox = bq[s, 0] - geom_center[g, 0]
-                oy = bq[s, 1] - geom_center[g, 1]
-                oz = bq[s, 2] - geom_center[g, 2]
-                gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
-                gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
-                gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
-                vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
-                vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
-                vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
                 a_ = material[i]
                 b_ = geom_mat[g]
-                fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
-                    delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri,
-                    k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
-                    coh[a_, b_], g_star[a_, b_], dt, coh_version, dashpot, use_net, mindlin,
+                pair = (k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
+                        mu_r[a_, b_], coh[a_, b_], g_star[a_, b_])  # fmt: skip
+                fx, fy, fz, tgx, tgy, tgz = _geometry_contact(
+                    s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, idx,
+                    wcount[idx], v, w, mass, force, torque, mroll, geom_vel, geom_omega,
+                    geom_center, pair, dt, model,
                 )  # fmt: skip
-                nkey[kept] = bkey[s]
-                nd0[kept] = d0
-                nxi[kept, 0] = sx
-                nxi[kept, 1] = sy
-                nxi[kept, 2] = sz
-                fx = -fnet * nx + ftx
-                fy = -fnet * ny + fty
-                fz = -fnet * nz + ftz
-                force[i, 0] += fx
-                force[i, 1] += fy
-                force[i, 2] += fz
-                torque[i, 0] += arm * (ny * ftz - nz * fty)
-                torque[i, 1] += arm * (nz * ftx - nx * ftz)
-                torque[i, 2] += arm * (nx * fty - ny * ftx)
-                tgx = -(oy * fz - oz * fy)
-                tgy = -(oz * fx - ox * fz)
-                tgz = -(ox * fy - oy * fx)
-                if rolling_spring:  # type C: R_r = R_i against geometry
-                    kr = 2.25 * k1r[a_, b_] * ri * mu_r[a_, b_] ** 2 * ri * ri
-                    limit = mu_r[a_, b_] * ri * flim
-                    wrx = w[i, 0] - geom_omega[g, 0]
-                    wry = w[i, 1] - geom_omega[g, 1]
-                    wrz = w[i, 2] - geom_omega[g, 2]
-                    rmx, rmy, rmz = rolling_spring_torque(rmx, rmy, rmz, nx, ny, nz, wrx, wry,
-                                                          wrz, dt, kr, limit)  # fmt: skip
-                    nxi[kept, 3] = rmx
-                    nxi[kept, 4] = rmy
-                    nxi[kept, 5] = rmz
-                    dmx, dmy, dmz = rolling_damping_torque(
-                        rmx, rmy, rmz, nx, ny, nz, wrx, wry, wrz, kr,
-                        rolling_inertia(mass[i], ri), rolling_damping, limit,
-                    )  # fmt: skip
-                    torque[i, 0] += rmx + dmx
-                    torque[i, 1] += rmy + dmy
-                    torque[i, 2] += rmz + dmz
-                    tgx -= rmx + dmx
-                    tgy -= rmy + dmy
-                    tgz -= rmz + dmz
-                else:
-                    mroll[i] += mu_r[a_, b_] * flim * arm
-                contrib[idx, kept, 0] = -fx
-                contrib[idx, kept, 1] = -fy
-                contrib[idx, kept, 2] = -fz
-                contrib[idx, kept, 3] = tgx
-                contrib[idx, kept, 4] = tgy
-                contrib[idx, kept, 5] = tgz
-                contrib[idx, kept, 6] = g
+                _record_load(contrib, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
                 kept += 1
-            for u in range(kept):
-                wkey[idx, u] = nkey[u]
-                wd0[idx, u] = nd0[u]
-                for q in range(wxi.shape[2]):
-                    wxi[idx, u, q] = nxi[u, q]
-            wcount[idx] = kept
+            _store_history(wkey, wd0, wxi, wcount, idx, nkey, nd0, nxi, kept)
     return skipped.sum()
+
+
+@njit(cache=True, inline="always")
+def _record_load(out, k, slot, g, fx, fy, fz, tgx, tgy, tgz):
+    """Record in ``out[k, slot]`` a contact's load on geometry *g*: the reaction of the force
+    (*fx*, *fy*, *fz*) on the particle (N), the torque about the geometry's reference point
+    (N·m), and *g*."""
+    out[k, slot, 0] = -fx
+    out[k, slot, 1] = -fy
+    out[k, slot, 2] = -fz
+    out[k, slot, 3] = tgx
+    out[k, slot, 4] = tgy
+    out[k, slot, 5] = tgz
+    out[k, slot, 6] = g
+
+
+@njit(cache=True, inline="always")
+def _store_history(wkey, wd0, wxi, wcount, row, nkey, nd0, nxi, kept):
+    """Make the *kept* new contacts (``nkey``, ``nd0``, ``nxi``) history row *row*."""
+    for u in range(kept):
+        wkey[row, u] = nkey[u]
+        wd0[row, u] = nd0[u]
+        for q in range(wxi.shape[2]):
+            wxi[row, u, q] = nxi[u, q]
+    wcount[row] = kept
 
 
 @njit(cache=True, inline="always")
@@ -485,38 +554,67 @@ def near_geometry(
     out = np.zeros(n, np.bool_)
     for i in prange(n):
         px, py, pz = x[i, 0], x[i, 1], x[i, 2]
-        hit = False
-        for p in range(plane_pt.shape[0]):
-            reach = radius[i] + plane_margin[p]
-            dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
-                    + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
-            if -reach < dist < reach:
-                hit = True
-        for q in range(cyl_base.shape[0]):
-            rx = px - cyl_base[q, 0]
-            ry = py - cyl_base[q, 1]
-            rz = pz - cyl_base[q, 2]
-            along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
-            if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
-                continue
-            ux = rx - along * cyl_axis[q, 0]
-            uy = ry - along * cyl_axis[q, 1]
-            uz = rz - along * cyl_axis[q, 2]
-            gap = abs(cyl_radius[q] - np.sqrt(ux * ux + uy * uy + uz * uz))
-            if gap < radius[i] + cyl_margin[q]:
-                hit = True
-        ci = int((px - grid_lo[0]) / grid_cell)
-        cj = int((py - grid_lo[1]) / grid_cell)
-        ck = int((pz - grid_lo[2]) / grid_cell)
-        if (
-            px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
-            and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
-        ):  # fmt: skip
-            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
-            if grid_start[cell + 1] > grid_start[cell]:
-                hit = True
+        hit = _near_walls(px, py, pz, radius[i], plane_margin, plane_pt, plane_n, cyl_margin,
+                          cyl_base, cyl_axis, cyl_radius, cyl_len)  # fmt: skip
+        cell = _grid_cell(px, py, pz, grid_lo[0], grid_lo[1], grid_lo[2], grid_cell,
+                          grid_dims[0], grid_dims[1], grid_dims[2])  # fmt: skip
+        if cell >= 0 and grid_start[cell + 1] > grid_start[cell]:
+            hit = True
         out[i] = hit
     return out
+
+
+@njit(cache=True, inline="always")
+def _near_walls(px, py, pz, r, plane_margin, plane_pt, plane_n, cyl_margin, cyl_base, cyl_axis,
+                cyl_radius, cyl_len):  # fmt: skip
+    """Is a particle of radius *r* (m) centred at (*px*, *py*, *pz*) (m) within its radius and
+    the margin of some plane or cylinder wall (see :func:`near_geometry`)?"""
+    hit = False
+    for p in range(plane_pt.shape[0]):
+        reach = r + plane_margin[p]
+        dist = ((px - plane_pt[p, 0]) * plane_n[p, 0] + (py - plane_pt[p, 1]) * plane_n[p, 1]
+                + (pz - plane_pt[p, 2]) * plane_n[p, 2])  # fmt: skip
+        if -reach < dist < reach:
+            hit = True
+    for q in range(cyl_base.shape[0]):
+        rx = px - cyl_base[q, 0]
+        ry = py - cyl_base[q, 1]
+        rz = pz - cyl_base[q, 2]
+        along = rx * cyl_axis[q, 0] + ry * cyl_axis[q, 1] + rz * cyl_axis[q, 2]
+        if along < -cyl_margin[q] or along > cyl_len[q] + cyl_margin[q]:
+            continue
+        ux = rx - along * cyl_axis[q, 0]
+        uy = ry - along * cyl_axis[q, 1]
+        uz = rz - along * cyl_axis[q, 2]
+        gap = abs(cyl_radius[q] - math.sqrt(ux * ux + uy * uy + uz * uz))
+        if gap < r + cyl_margin[q]:
+            hit = True
+    return hit
+
+
+@njit(cache=True, inline="always")
+def _grid_cell(px, py, pz, lo0, lo1, lo2, grid_cell, dim0, dim1, dim2):
+    """Index of the triangle grid's cell (lowest corner *lo0*, *lo1*, *lo2*, cells *grid_cell*
+    m wide, *dim0* × *dim1* × *dim2* of them) holding the point (*px*, *py*, *pz*) (m); −1
+    outside the grid."""
+    ci = int((px - lo0) / grid_cell)
+    cj = int((py - lo1) / grid_cell)
+    ck = int((pz - lo2) / grid_cell)
+    if px >= lo0 and py >= lo1 and pz >= lo2 and ci < dim0 and cj < dim1 and ck < dim2:
+        return (ci * dim1 + cj) * dim2 + ck
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _triangle_within(px, py, pz, reach, tri, tri_normal, t):
+    """Is triangle *t* within *reach* (m) of the point (*px*, *py*, *pz*) (m)?"""
+    sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
+          + (py - tri[t, 0, 1]) * tri_normal[t, 1]
+          + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
+    if sd >= reach or sd <= -reach:  # the triangle's plane is already too far
+        return False
+    qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
+    return (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach
 
 
 @njit(parallel=True, cache=True)
@@ -547,25 +645,14 @@ def near_triangles(x, radius, margin, near, tri, tri_normal, grid_lo, grid_cell,
             i = near[k]
             px, py, pz = x[i, 0], x[i, 1], x[i, 2]
             reach = radius[i] + margin
-            ci = int((px - grid_lo[0]) / grid_cell)
-            cj = int((py - grid_lo[1]) / grid_cell)
-            ck = int((pz - grid_lo[2]) / grid_cell)
-            if not (
-                px >= grid_lo[0] and py >= grid_lo[1] and pz >= grid_lo[2]
-                and ci < grid_dims[0] and cj < grid_dims[1] and ck < grid_dims[2]
-            ):  # fmt: skip
+            cell = _grid_cell(px, py, pz, grid_lo[0], grid_lo[1], grid_lo[2], grid_cell,
+                              grid_dims[0], grid_dims[1], grid_dims[2])  # fmt: skip
+            if cell < 0:
                 continue
-            cell = (ci * grid_dims[1] + cj) * grid_dims[2] + ck
             found = 0
             for s in range(grid_start[cell], grid_start[cell + 1]):
                 t = grid_items[s]
-                sd = ((px - tri[t, 0, 0]) * tri_normal[t, 0]
-                      + (py - tri[t, 0, 1]) * tri_normal[t, 1]
-                      + (pz - tri[t, 0, 2]) * tri_normal[t, 2])  # fmt: skip
-                if sd >= reach or sd <= -reach:  # the triangle's plane is already too far
-                    continue
-                qx, qy, qz, _ = closest_point_on_triangle(px, py, pz, tri[t])
-                if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 < reach * reach:
+                if _triangle_within(px, py, pz, reach, tri, tri_normal, t):
                     if two_pass == 1:
                         items[count[k] + found] = t
                     found += 1

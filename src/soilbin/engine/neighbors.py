@@ -54,12 +54,7 @@ def _bounds(x):
         lo0, lo1, lo2 = x[c * size, 0], x[c * size, 1], x[c * size, 2]
         hi0, hi1, hi2 = lo0, lo1, lo2
         for i in range(c * size, min(n, (c + 1) * size)):
-            lo0 = min(lo0, x[i, 0])
-            lo1 = min(lo1, x[i, 1])
-            lo2 = min(lo2, x[i, 2])
-            hi0 = max(hi0, x[i, 0])
-            hi1 = max(hi1, x[i, 1])
-            hi2 = max(hi2, x[i, 2])
+            lo0, lo1, lo2, hi0, hi1, hi2 = _grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2)
         part[c, 0], part[c, 1], part[c, 2] = lo0, lo1, lo2
         part[c, 3], part[c, 4], part[c, 5] = hi0, hi1, hi2
     lo = np.empty(3)
@@ -70,6 +65,50 @@ def _bounds(x):
     return lo, hi
 
 
+@njit(cache=True, inline="always")
+def _cell_coord(coord, lo, inv_cell, dim):
+    """Cell index along one axis of a coordinate *coord* (m), for a grid starting at *lo* (m)
+    with *inv_cell* cells per metre and *dim* cells, clamped into the grid."""
+    return min(max(int((coord - lo) * inv_cell), 0), dim - 1)
+
+
+@njit(cache=True, inline="always")
+def _stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start):
+    """Index range ``(first, end)`` of the particles (cell-sorted) of column *column* (0–4) of
+    particle *i*'s forward half stencil around its cell (*c0*, *c1*) and fastest-axis cells
+    *c_lo* to *c_hi*: its own column from particle i + 1 on, the next column, and the three
+    columns of the next slab; empty outside the grid (*d0* × *d1* × *d2* cells)."""
+    if column == 0:
+        a, b = c0, c1
+    elif column == 1:
+        a, b = c0, c1 + 1
+    else:
+        a, b = c0 + 1, c1 + column - 3
+    if a >= d0 or b < 0 or b >= d1:
+        return 0, 0
+    row = (a * d1 + b) * d2
+    first = i + 1 if column == 0 else cell_start[row + c_lo]
+    return first, cell_start[row + c_hi + 1]
+
+
+@njit(cache=True, inline="always")
+def _in_reach(x, radius, j, xi0, xi1, xi2, reach):
+    """Is particle *j* within *reach* + its radius (m) of the point (*xi0*, *xi1*, *xi2*)?"""
+    dx = x[j, 0] - xi0
+    dy = x[j, 1] - xi1
+    dz = x[j, 2] - xi2
+    cut = reach + radius[j]
+    return dx * dx + dy * dy + dz * dz < cut * cut
+
+
+@njit(cache=True, inline="always")
+def _grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2):
+    """The box from (*lo0*, *lo1*, *lo2*) to (*hi0*, *hi1*, *hi2*) (m) grown to hold row *i* of
+    *x*."""
+    return (min(lo0, x[i, 0]), min(lo1, x[i, 1]), min(lo2, x[i, 2]),
+            max(hi0, x[i, 0]), max(hi1, x[i, 1]), max(hi2, x[i, 2]))  # fmt: skip
+
+
 @njit(parallel=True, cache=True)
 def _cell_keys(x, lo, inv_cell, dims, order):
     n = x.shape[0]
@@ -77,9 +116,9 @@ def _cell_keys(x, lo, inv_cell, dims, order):
     d1 = dims[order[1]]
     d2 = dims[order[2]]
     for i in prange(n):
-        c0 = min(max(int((x[i, order[0]] - lo[order[0]]) * inv_cell), 0), dims[order[0]] - 1)
-        c1 = min(max(int((x[i, order[1]] - lo[order[1]]) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, order[2]] - lo[order[2]]) * inv_cell), 0), d2 - 1)
+        c0 = _cell_coord(x[i, order[0]], lo[order[0]], inv_cell, dims[order[0]])
+        c1 = _cell_coord(x[i, order[1]], lo[order[1]], inv_cell, d1)
+        c2 = _cell_coord(x[i, order[2]], lo[order[2]], inv_cell, d2)
         keys[i] = (c0 * d1 + c1) * d2 + c2
     return keys
 
@@ -136,32 +175,19 @@ def _search(x, radius, skin, lo, inv_cell, dims, axis_order, cell_start, slots, 
     d1 = dims[axis_order[1]]
     d2 = dims[axis_order[2]]
     for i in prange(n):
-        c0 = min(max(int((x[i, axis_order[0]] - lo[axis_order[0]]) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, axis_order[1]] - lo[axis_order[1]]) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, axis_order[2]] - lo[axis_order[2]]) * inv_cell), 0), d2 - 1)
+        c0 = _cell_coord(x[i, axis_order[0]], lo[axis_order[0]], inv_cell, d0)
+        c1 = _cell_coord(x[i, axis_order[1]], lo[axis_order[1]], inv_cell, d1)
+        c2 = _cell_coord(x[i, axis_order[2]], lo[axis_order[2]], inv_cell, d2)
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         reach = radius[i] + skin
         c_lo = max(c2 - 1, 0)
         c_hi = min(c2 + 1, d2 - 1)
         cnt = 0
         for column in range(5):
-            if column == 0:
-                a, b = c0, c1
-            elif column == 1:
-                a, b = c0, c1 + 1
-            else:
-                a, b = c0 + 1, c1 + column - 3
-            if a >= d0 or b < 0 or b >= d1:
-                continue
-            row = (a * d1 + b) * d2
-            first = i + 1 if column == 0 else cell_start[row + c_lo]
-            for j in range(first, cell_start[row + c_hi + 1]):
-                dx = x[j, 0] - xi0
-                dy = x[j, 1] - xi1
-                dz = x[j, 2] - xi2
-                cut = reach + radius[j]
+            first, end = _stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start)
+            for j in range(first, end):
                 slots[i, min(cnt, cap - 1)] = j  # branch-free append; overflow is reported
-                cnt += dx * dx + dy * dy + dz * dz < cut * cut
+                cnt += _in_reach(x, radius, j, xi0, xi1, xi2, reach)
         count[i] = cnt
 
 
@@ -180,27 +206,32 @@ def _carry_history(start, nbr, source, old_start, old_nbr, old_d0, old_xi, d0, x
     for i in prange(n):
         oi = source[i]
         for e in range(start[i], start[i + 1]):
-            oj = source[nbr[e]]
-            d0[e] = 0.0
-            for c in range(xi.shape[1]):
-                xi[e, c] = 0.0
-            if oi < 0 or oj < 0:
-                continue
-            found = False
-            for m in range(old_start[oi], old_start[oi + 1]):
-                if old_nbr[m] == oj:
-                    d0[e] = old_d0[m]
-                    for c in range(xi.shape[1]):
-                        xi[e, c] = old_xi[m, c]
-                    found = True
-                    break
-            if not found:  # the pair swapped rows: springs (ξ, and M for type C) flip sign
-                for m in range(old_start[oj], old_start[oj + 1]):
-                    if old_nbr[m] == oi:
-                        d0[e] = old_d0[m]
-                        for c in range(xi.shape[1]):
-                            xi[e, c] = -old_xi[m, c]
-                        break
+            _carry_entry(e, oi, source[nbr[e]], old_start, old_nbr, old_d0, old_xi, d0, xi)
+
+
+@njit(cache=True, inline="always")
+def _carry_entry(e, oi, oj, old_start, old_nbr, old_d0, old_xi, d0, xi):
+    """The history of entry *e* of the new list, the pair of old particles *oi* and *oj* (−1:
+    new): the old list's entry for the pair, the springs' sign flipped when the pair swapped
+    rows; zero for a new pair."""
+    w = xi.shape[1]
+    d0[e] = 0.0
+    for c in range(w):
+        xi[e, c] = 0.0
+    if oi < 0 or oj < 0:
+        return
+    for m in range(old_start[oi], old_start[oi + 1]):
+        if old_nbr[m] == oj:
+            d0[e] = old_d0[m]
+            for c in range(min(w, old_xi.shape[1])):
+                xi[e, c] = old_xi[m, c]
+            return
+    for m in range(old_start[oj], old_start[oj + 1]):  # swapped rows: ξ (and M, type C) flip
+        if old_nbr[m] == oi:
+            d0[e] = old_d0[m]
+            for c in range(min(w, old_xi.shape[1])):
+                xi[e, c] = -old_xi[m, c]
+            return
 
 
 @njit(parallel=True, cache=True)
@@ -309,13 +340,7 @@ class NeighborList:
         count = np.empty(n, np.int64)
         _search(x, r, self.skin, lo, inv, dims, axis_order, cell_start, self._slots, count)
         most = int(count.max()) if n else 0
-        if self.capacity is not None and most > self.capacity:
-            raise CapacityError(
-                f"neighbour capacity {self.capacity} per particle exceeded: a particle has "
-                f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
-                f"leave it unset (rows then grow), or reduce run.skin ({self.skin} m)",
-                "run.neighbor_capacity", most,
-            )  # fmt: skip
+        check_capacity(self.capacity, most, self.skin)
         if most >= self._slots.shape[1]:  # rare: widen the search rows and search again
             # (one spare column: the branch-free append writes each candidate at index count;
             # a quarter more, so that a bed compacting ahead of a tool is not searched again at
@@ -371,6 +396,28 @@ class NeighborList:
             np.arange(len(self.start) - 1, dtype=np.int32), np.diff(self.start)
         )
         self.max_index_distance = int(_max_index_distance(self.start, self.nbr))
+
+
+def check_capacity(capacity: int | None, most: int, skin: float) -> None:
+    """Refuse a list whose longest row, *most* neighbours, exceeds a fixed *capacity* (None: no
+    limit); *skin* (m) is named in the advice.
+
+    Raises
+    ------
+    soilbin.errors.CapacityError
+        Naming ``run.neighbor_capacity``.
+
+    Examples
+    --------
+    >>> check_capacity(None, 40, 0.0008); check_capacity(40, 40, 0.0008)
+    """
+    if capacity is not None and most > capacity:
+        raise CapacityError(
+            f"neighbour capacity {capacity} per particle exceeded: a particle has "
+            f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
+            f"leave it unset (rows then grow), or reduce run.skin ({skin} m)",
+            "run.neighbor_capacity", most,
+        )  # fmt: skip
 
 
 def widen_springs(spring, width: int) -> np.ndarray:

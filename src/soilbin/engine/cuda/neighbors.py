@@ -33,10 +33,25 @@ from __future__ import annotations
 import numpy as np
 from numba import cuda, float64
 
+from soilbin.engine.cuda.laws import device
 from soilbin.engine.cuda.runtime import MAX_BLOCKS, THREADS, launch
-from soilbin.engine.cuda.scan import exclusive_scan, fill
-from soilbin.engine.neighbors import widen_springs
-from soilbin.errors import CapacityError, InputError
+from soilbin.engine.cuda.scan import block_max, exclusive_scan, fill
+from soilbin.engine.neighbors import (
+    _carry_entry,
+    _cell_coord,
+    _grow_bounds,
+    _in_reach,
+    _stencil_range,
+    check_capacity,
+    widen_springs,
+)
+from soilbin.errors import InputError
+
+d_cell_coord = device(_cell_coord)
+d_stencil_range = device(_stencil_range)
+d_in_reach = device(_in_reach)
+d_carry_entry = device(_carry_entry)
+d_grow_bounds = device(_grow_bounds)
 
 
 @cuda.jit
@@ -49,12 +64,7 @@ def _bounds(x, radius, part):
     hi0, hi1, hi2 = lo0, lo1, lo2
     rmax = radius[i0]
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        lo0 = min(lo0, x[i, 0])
-        lo1 = min(lo1, x[i, 1])
-        lo2 = min(lo2, x[i, 2])
-        hi0 = max(hi0, x[i, 0])
-        hi1 = max(hi1, x[i, 1])
-        hi2 = max(hi2, x[i, 2])
+        lo0, lo1, lo2, hi0, hi1, hi2 = d_grow_bounds(x, i, lo0, lo1, lo2, hi0, hi1, hi2)
         rmax = max(rmax, radius[i])
     sh[0, tid] = lo0
     sh[1, tid] = lo1
@@ -76,9 +86,9 @@ def _bounds(x, radius, part):
 @cuda.jit
 def _cell_keys(x, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, keys, counts):
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        c0 = min(max(int((x[i, a0] - lo0) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, a1] - lo1) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, a2] - lo2) * inv_cell), 0), d2 - 1)
+        c0 = d_cell_coord(x[i, a0], lo0, inv_cell, d0)
+        c1 = d_cell_coord(x[i, a1], lo1, inv_cell, d1)
+        c2 = d_cell_coord(x[i, a2], lo2, inv_cell, d2)
         key = (c0 * d1 + c1) * d2 + c2
         keys[i] = key
         cuda.atomic.add(counts, key, 1)
@@ -120,9 +130,9 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
     filling = start.shape[0] > 0
     most = 0
     for i in range(cuda.grid(1), x.shape[0], cuda.gridsize(1)):
-        c0 = min(max(int((x[i, a0] - lo0) * inv_cell), 0), d0 - 1)
-        c1 = min(max(int((x[i, a1] - lo1) * inv_cell), 0), d1 - 1)
-        c2 = min(max(int((x[i, a2] - lo2) * inv_cell), 0), d2 - 1)
+        c0 = d_cell_coord(x[i, a0], lo0, inv_cell, d0)
+        c1 = d_cell_coord(x[i, a1], lo1, inv_cell, d1)
+        c2 = d_cell_coord(x[i, a2], lo2, inv_cell, d2)
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         reach = radius[i] + skin
         c_lo = max(c2 - 1, 0)
@@ -130,22 +140,9 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
         cnt = 0
         at = start[i] if filling else 0
         for column in range(5):
-            if column == 0:
-                a, b = c0, c1
-            elif column == 1:
-                a, b = c0, c1 + 1
-            else:
-                a, b = c0 + 1, c1 + column - 3
-            if a >= d0 or b < 0 or b >= d1:
-                continue
-            row = (a * d1 + b) * d2
-            first = i + 1 if column == 0 else cell_start[row + c_lo]
-            for j in range(first, cell_start[row + c_hi + 1]):
-                dx = x[j, 0] - xi0
-                dy = x[j, 1] - xi1
-                dz = x[j, 2] - xi2
-                cut = reach + radius[j]
-                if dx * dx + dy * dy + dz * dz < cut * cut:
+            first, end = d_stencil_range(column, i, c0, c1, c_lo, c_hi, d0, d1, d2, cell_start)
+            for j in range(first, end):
+                if d_in_reach(x, radius, j, xi0, xi1, xi2, reach):
                     if filling:
                         nbr[at + cnt] = j
                         owner[at + cnt] = i
@@ -153,42 +150,15 @@ def _search(x, radius, skin, a0, a1, a2, lo0, lo1, lo2, inv_cell, d0, d1, d2, ce
         if not filling:
             count[i] = cnt
         most = max(most, cnt)
-    sh[cuda.threadIdx.x] = most
-    cuda.syncthreads()
-    if cuda.threadIdx.x == 0:
-        m = sh[0]
-        for t in range(1, cuda.blockDim.x):
-            m = max(m, sh[t])
-        part[cuda.blockIdx.x] = m
+    block_max(sh, most, part)
 
 
 @cuda.jit
 def _carry_history(start, nbr, owner, source, old_start, old_nbr, old_d0, old_xi, d0, xi):
     # soilbin.engine.neighbors._carry_history, one entry per thread
-    w = xi.shape[1]
     for e in range(cuda.grid(1), nbr.shape[0], cuda.gridsize(1)):
-        oi = source[owner[e]]
-        oj = source[nbr[e]]
-        d0[e] = 0.0
-        for c in range(w):
-            xi[e, c] = 0.0
-        if oi < 0 or oj < 0:
-            continue
-        found = False
-        for m in range(old_start[oi], old_start[oi + 1]):
-            if old_nbr[m] == oj:
-                d0[e] = old_d0[m]
-                for c in range(min(w, old_xi.shape[1])):
-                    xi[e, c] = old_xi[m, c]
-                found = True
-                break
-        if not found:  # the pair swapped rows: springs (ξ, and M for type C) flip sign
-            for m in range(old_start[oj], old_start[oj + 1]):
-                if old_nbr[m] == oi:
-                    d0[e] = old_d0[m]
-                    for c in range(min(w, old_xi.shape[1])):
-                        xi[e, c] = -old_xi[m, c]
-                    break
+        d_carry_entry(e, source[owner[e]], source[nbr[e]], old_start, old_nbr, old_d0, old_xi,
+                      d0, xi)  # fmt: skip
 
 
 @cuda.jit
@@ -316,14 +286,7 @@ class DeviceNeighborList:
         blocks = launch(_search, n, x, radius, self.skin, *grid, cell_start, count, empty_i64,
                         empty_i32, empty_i32, part)  # fmt: skip
         if self.capacity is not None:
-            most = int(_max_of_parts(part, blocks))
-            if most > self.capacity:
-                raise CapacityError(
-                    f"neighbour capacity {self.capacity} per particle exceeded: a particle has "
-                    f"{most} neighbours within R_i + R_j + skin; raise run.neighbor_capacity or "
-                    f"leave it unset (rows then grow), or reduce run.skin ({self.skin} m)",
-                    "run.neighbor_capacity", most,
-                )  # fmt: skip
+            check_capacity(self.capacity, int(_max_of_parts(part, blocks)), self.skin)
         start = exclusive_scan(pool, count, n, f"list{g}.start")
         entries = int(start[n : n + 1].copy_to_host()[0])
         nbr = pool.get(f"list{g}.nbr", entries, np.int32)
