@@ -3,6 +3,7 @@ bioinspired pass with freezing on and off on the same bed; the change each metri
 its seed-to-seed scatter.
 
     python benchmarks/freezing_check.py --out ~/soilbin-runs/freezing_check --seeds 1 2 3
+    python benchmarks/freezing_check.py --out ~/soilbin-runs/freezing_check --wake-distance 0.3
 
 Each (seed, setting) is one run folder under OUT (a second call reuses finished ones); the table
 goes to stdout and OUT/freezing_check.json.
@@ -33,6 +34,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--wake-distance", type=float, default=None,
+                        help="m, run.freeze_wake_distance of the frozen runs (default: the "
+                        "run's default); its runs go to frozen-<distance>")  # fmt: skip
     args = parser.parse_args()
     base = tomllib.loads(resources.files("soilbin").joinpath("data/demo.toml").read_text())
     base["run"]["paraview"] = False
@@ -53,17 +57,19 @@ def main() -> None:
                               progress=False)  # fmt: skip
             save_bed(bed_file, bed)
         for freeze in (True, False):
+            settings = {"freeze": freeze}
             name = "frozen" if freeze else "unfrozen"
-            run = scenario.model_copy(
-                update={"run": scenario.run.model_copy(update={"freeze": freeze})}
-            )
+            if freeze and args.wake_distance is not None:
+                settings["freeze_wake_distance"] = args.wake_distance
+                name = f"frozen-{args.wake_distance:g}"
+            run = scenario.model_copy(update={"run": scenario.run.model_copy(update=settings)})
             if not is_complete(folder / name):
                 run_subsoiling(run, bed, folder / name, progress=False)
             values, _ = read_metrics(folder / name)
             record = {k: values[k] for k in METRICS}
             record["layers"] = values["disturbed_fraction_by_layer"]
             record["wall_time_s"] = values["wall_time_s"]
-            results.setdefault(name, []).append(record)
+            results.setdefault("frozen" if freeze else "unfrozen", []).append(record)
     rows = []
     columns = {key: (key, lambda r, k=key: r[k]) for key in (*METRICS, "wall_time_s")}
     for layer in range(len(results["frozen"][0]["layers"])):
@@ -78,7 +84,8 @@ def main() -> None:
             "largest_change": float(np.max(np.abs(on - off))),
             "seed_sd": float(off.std(ddof=1)) if len(off) > 1 else float("nan"),
         })
-    (args.out / "freezing_check.json").write_text(json.dumps(rows, indent=1))
+    suffix = "" if args.wake_distance is None else f"-{args.wake_distance:g}"
+    (args.out / f"freezing_check{suffix}.json").write_text(json.dumps(rows, indent=1))
     print("| metric | frozen | unfrozen | mean change | largest change | seed-to-seed SD |")
     print("| --- | --- | --- | --- | --- | --- |")
     for r in rows:
