@@ -209,8 +209,10 @@ class RunConfig(_Model):
         None, ge=1, description="fixed geometry contacts per particle; default: grows"
     )
     freeze: bool = Field(
-        True, description="far-field freezing in passes (soilbin.engine.freezing)"
-    )
+        False, description="far-field freezing in passes (soilbin.engine.freezing); off by "
+        "default: it moves draft, furrow area and ridge height by 3-8 seed SDs "
+        "(benchmarks/RESULTS.md)",
+    )  # fmt: skip
     freeze_wake_distance: float = Field(
         0.15, ge=0, description="m around the tool's bounding box where soil moves"
     )

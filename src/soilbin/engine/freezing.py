@@ -17,8 +17,9 @@ tool has passed, come to rest. Keep ``sleep_speed`` well below any speed a measu
 distinguishes (the disturbance threshold), since a frozen particle reads as at rest.
 
 The checks run every ``check_interval`` steps. Chrono DEM-Engine users get the same saving
-from fixed families; the measurement that shows freezing leaves the tillage metrics within
-the seed-to-seed scatter is in benchmarks/RESULTS.md.
+from fixed families. Measured on the demo (benchmarks/RESULTS.md, "Far-field freezing
+against none"), freezing moves the draft, the furrow area and the ridge height by more than
+the seed-to-seed scatter, so passes run without it unless ``run.freeze`` asks for it.
 """
 
 from __future__ import annotations

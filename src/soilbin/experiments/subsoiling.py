@@ -192,7 +192,7 @@ def simulate_pass(
 
     The pass continues the bed's engine state (its particles, velocities and contact
     histories, its time) with the tool added; only the time step may differ, when ``run.dt``
-    asks for another. With ``run.freeze`` (the default), once the background frame is taken the
+    asks for another. With ``run.freeze`` (off by default), once the background frame is taken the
     soil farther than ``run.freeze_wake_distance`` from the tool is frozen until the tool or
     moving soil comes (:mod:`soilbin.engine.freezing`)."""
     soil, tool, bed_cfg, run = scenario.bed.soil, scenario.tool, scenario.bed, scenario.run
