@@ -146,10 +146,11 @@ class FillConfig(_Model):
                 "direct": DIRECT_FILL_RATIO * self.depth}[self.protocol]  # fmt: skip
 
     @property
-    def fill_top_field(self) -> str:
-        """The setting that sets :attr:`fill_top` (for messages)."""
+    def fill_field(self) -> str:
+        """The setting to raise for a fill that holds more soil (for messages): the fill's
+        height, or for ``direct``, whose height follows ``depth``, its solid fraction."""
         return {"tall-fill": "fill_height", "surcharge": "surcharge_fill_height",
-                "direct": "depth"}[self.protocol]  # fmt: skip
+                "direct": "fill_solid_fraction"}[self.protocol]  # fmt: skip
 
 
 class BedConfig(FillConfig):

@@ -329,8 +329,7 @@ class _Preparation:
                 allowed = (f"a fill whose settled bed ({settled_height:.3f} m) stands above "
                            f"bed.depth ({bed.depth} m) + half a particle; the {bed.protocol} "
                            f"protocol's fill was {self.fill_top:g} m tall")  # fmt: skip
-                raise InputError(f"bed.{bed.fill_top_field}", getattr(bed, bed.fill_top_field),
-                                 allowed)  # fmt: skip
+                raise InputError(f"bed.{bed.fill_field}", getattr(bed, bed.fill_field), allowed)
             stages.append({"stage": "settle", **report.to_dict()})
             meta["settled_height"] = settled_height
             meta["settle_report"] = report.to_dict()

@@ -159,8 +159,7 @@ def _plan_bed(bed: BedConfig, threads: int | None, name=_bed_name, fill: bool = 
     settled = filled * volume / (bed.length * bed.width * loosest)
     needed = bed.depth
     if fill and settled < needed:
-        field = {"tall-fill": "fill_height", "surcharge": "surcharge_fill_height",
-                 "direct": "fill_solid_fraction"}[bed.protocol]  # fmt: skip
+        field = bed.fill_field
         current = getattr(bed, field)
         raise InputError(
             name(field), current,
