@@ -8,15 +8,22 @@ speed and the time left, e.g. ::
     soilbin: tool pass: t = 0.412 of 1.580 s (26 %), 11.8 M particle-steps/s, ETA 0:07:41
 
 ``--quiet`` (``progress=False``) silences both.
+
+A study's workers write the lines of the bed or run each is busy with, named by its id
+(:func:`study_task`), beside the study's own count of runs done; on a terminal they stay
+quiet under the study's bar.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
+from collections.abc import Iterator
 
 DEFAULT_INTERVAL = 30.0
+_TASK: dict = {"name": None, "lines": False}
 
 
 def progress_interval() -> float:
@@ -48,13 +55,48 @@ def format_duration(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
+@contextlib.contextmanager
+def study_task(name: str, lines: bool) -> Iterator[None]:
+    """Within the block, one study task (a bed or a run called *name*) runs in this process:
+    its progress lines, if *lines*, carry the name (:func:`task_progress`).
+
+    Examples
+    --------
+    >>> with study_task("bed 0b96f6bd", lines=True):
+    ...     task_progress() is None, ProgressLines("settling bed").label
+    (True, 'bed 0b96f6bd: settling bed')
+    >>> task_progress()
+    False
+    """
+    before = dict(_TASK)
+    _TASK.update(name=name, lines=bool(lines))
+    try:
+        yield
+    finally:
+        _TASK.update(before)
+
+
+def task_progress() -> bool | None:
+    """The ``progress`` a study's bed or run function passes on: ``None`` (progress lines,
+    where stderr is not a terminal) inside a :func:`study_task` that writes them, else
+    ``False`` (silent).
+
+    Examples
+    --------
+    >>> task_progress()
+    False
+    """
+    return None if _TASK["lines"] else False
+
+
 class ProgressLines:
     """Writes a progress line at most every ``interval`` s of wall time.
 
     Parameters
     ----------
     label : str
-        The stage, e.g. ``"settling bed"``.
+        The stage, e.g. ``"settling bed"`` (after the study task's name, within a
+        :func:`study_task`).
     interval : float, optional
         s of wall time between lines (default :func:`progress_interval`).
     stream : file, optional
@@ -71,7 +113,7 @@ class ProgressLines:
     """
 
     def __init__(self, label: str, interval: float | None = None, stream=None):
-        self.label = label
+        self.label = label if _TASK["name"] is None else f"{_TASK['name']}: {label}"
         self.interval = progress_interval() if interval is None else float(interval)
         self.stream = stream if stream is not None else sys.stderr
         self.start = time.perf_counter()

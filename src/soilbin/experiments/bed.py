@@ -44,6 +44,7 @@ from soilbin.engine.walls import Motion, Plane, box_walls
 from soilbin.errors import InputError
 from soilbin.experiments.settling import SettlingReport, settle
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
+from soilbin.progress import task_progress
 
 STEEL = "steel"  # the material of the bin walls and tools (SoilConfig.material_table())
 log = logging.getLogger("soilbin")
@@ -467,7 +468,7 @@ def prepare_bed_from_params(bed_params: dict, bed_dir: Path) -> None:
     config = validate(BedConfig, bed_params, "bed")
     bed_dir = Path(bed_dir)
     bed_dir.mkdir(parents=True, exist_ok=True)
-    bed = prepare_bed(config, progress=False, work_dir=bed_dir)
+    bed = prepare_bed(config, progress=task_progress(), work_dir=bed_dir)
     save_bed(bed_dir / BED_FILE, bed)
     (bed_dir / "bed.json").write_text(json.dumps(bed.report, indent=2))
     (bed_dir / PREPARATION_FILE).unlink(missing_ok=True)

@@ -46,6 +46,7 @@ from soilbin.experiments.bed import (
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
 from soilbin.io.runfolder import run_folder, write_metrics, write_time_series_csv
 from soilbin.io.snapshots import SnapshotWriter
+from soilbin.progress import task_progress
 
 SETTLE_AFTER = 0.15  # s of rest after the tool stops, before the after-state
 TOOL = "tool"
@@ -683,6 +684,6 @@ def run_scenario(scenario: dict, bed_dir: Path, run_dir: Path) -> dict:
     target = run_dir / "run"
     if target.exists():
         shutil.rmtree(target)
-    metrics = run_subsoiling(parsed, bed, target, progress=False)
+    metrics = run_subsoiling(parsed, bed, target, progress=task_progress())
     (run_dir / "metrics_summary.json").write_text(json.dumps(metrics, indent=2, default=float))
     return {k: v for k, v in metrics.items() if k != "units"}

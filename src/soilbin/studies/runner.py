@@ -51,6 +51,7 @@ import logging
 import os
 import queue
 import shutil
+import sys
 import time
 import traceback
 import uuid
@@ -60,6 +61,7 @@ from pathlib import Path
 from typing import Any
 
 from soilbin.errors import InputError
+from soilbin.progress import study_task
 from soilbin.studies.spec import Study, StudyRun
 from soilbin.studies.store import ResultsStore
 
@@ -167,7 +169,9 @@ def run_study(
         ``None`` for a local cluster, ``"synchronous"`` to run in this process, or the
         address of an existing Dask scheduler.
     progress : bool
-        Show a progress display of runs done, running and failed (only on a terminal).
+        Show the runs done, running and failed: a bar on a terminal; elsewhere a line every
+        30 s, beside which each worker writes the progress lines of the bed or run it is busy
+        with, named by its id (:func:`soilbin.progress.study_task`).
     threads : int
         Engine threads of each worker of the local cluster (default 1: one per core with as
         many workers as cores; a paper-size study may rather take one worker of all cores).
@@ -224,8 +228,9 @@ def run_study(
                 to_run.append(run)
         store.mark_pending(run.id for run in to_run)
         tracker = _Tracker(store, total=len(study.runs), already=skipped + recovered)
+        lines = bool(progress) and not sys.stderr.isatty()
         work = _Work(study, to_run, runs_root, beds_root, run_function, prepare_bed_function,
-                     tracker)  # fmt: skip
+                     tracker, lines)  # fmt: skip
         with _progress_display(tracker, progress):
             if scheduler == SYNCHRONOUS:
                 _run_in_process(work)
@@ -244,9 +249,14 @@ def run_study(
 
 
 def prepare_bed_task(
-    prepare_bed_function: BedFunction, bed_id: str, parameters: dict, beds_root: Path
+    prepare_bed_function: BedFunction,
+    bed_id: str,
+    parameters: dict,
+    beds_root: Path,
+    progress_lines: bool = False,
 ) -> dict[str, Any]:
-    """Prepare one bed into ``beds_root/bed_id`` unless it is already complete.
+    """Prepare one bed into ``beds_root/bed_id`` unless it is already complete (with
+    *progress_lines*, the preparation's progress lines named ``bed <id>``).
 
     Returns a result mapping: ``status`` (``done``/``failed``), ``started``, ``finished``
     (POSIX s), ``error`` and ``bed_dir``.
@@ -259,7 +269,8 @@ def prepare_bed_task(
     partial = beds_root / f".partial-{bed_id}"  # kept on failure: a retry resumes in it
     partial.mkdir(exist_ok=True)
     try:
-        prepare_bed_function(copy.deepcopy(parameters), partial)
+        with study_task(f"bed {bed_id}", progress_lines):
+            prepare_bed_function(copy.deepcopy(parameters), partial)
         (partial / "bed.json").write_text(json.dumps({"id": bed_id, "parameters": parameters}))
         _replace_folder(partial, final)
     except Exception:
@@ -280,8 +291,10 @@ def execute_run_task(
     scenario: dict,
     bed_result: dict[str, Any],
     runs_root: Path,
+    progress_lines: bool = False,
 ) -> dict[str, Any]:
-    """Execute one run into ``runs_root/run_id``; a failure is returned, not raised.
+    """Execute one run into ``runs_root/run_id``; a failure is returned, not raised (with
+    *progress_lines*, the pass's progress lines named ``run <id>``).
 
     Returns a result mapping: ``status``, ``started``, ``finished`` (POSIX s), ``metrics``
     (done) or ``error`` (failed).
@@ -294,7 +307,8 @@ def execute_run_task(
     partial = runs_root / f".partial-{run_id}"  # a retry resumes the run's checkpoint in it
     partial.mkdir(exist_ok=True)
     try:
-        metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
+        with study_task(f"run {run_id}", progress_lines):
+            metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
         if not isinstance(metrics, dict):
             raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
         metrics = json.loads(json.dumps(metrics, default=_to_builtin))
@@ -414,6 +428,7 @@ class _Work:
     run_function: RunFunction
     prepare_bed_function: BedFunction
     tracker: _Tracker
+    lines: bool = False  # workers write their tasks' progress lines
 
     def beds_needed(self) -> dict[str, dict]:
         return {run.bed_id: self.study.beds[run.bed_id].parameters for run in self.runs}
@@ -423,7 +438,7 @@ def _run_in_process(work: _Work) -> None:
     bed_results = {}
     for bed_id, parameters in work.beds_needed().items():
         bed_results[bed_id] = prepare_bed_task(
-            work.prepare_bed_function, bed_id, parameters, work.beds_root
+            work.prepare_bed_function, bed_id, parameters, work.beds_root, work.lines
         )
         work.tracker.bed_finished(bed_id, bed_results[bed_id])
     for run in work.runs:
@@ -436,6 +451,7 @@ def _run_in_process(work: _Work) -> None:
             run.scenario,
             bed_results[run.bed_id],
             work.runs_root,
+            work.lines,
         )
         work.tracker.finished(run.id, result)
 
@@ -457,6 +473,7 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
                 bed_id,
                 parameters,
                 work.beds_root,
+                work.lines,
                 key=f"bed-{bed_id}-{token}",
                 pure=False,
             )
@@ -472,6 +489,7 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
                 run.scenario,
                 bed_futures[run.bed_id],
                 work.runs_root,
+                work.lines,
                 key=f"run-{run.id}-{token}",
                 pure=False,
             )
