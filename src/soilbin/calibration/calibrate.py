@@ -50,7 +50,8 @@ from soilbin.calibration.rsm import fit_response_surface, optimize_to_target
 from soilbin.config import SoilConfig
 from soilbin.errors import InputError
 from soilbin.experiments.packing import PackingTestConfig
-from soilbin.experiments.repose import ReposeTestConfig, _Model, load_model_file, plain_json
+from soilbin.experiments.repose import ReposeTestConfig, _Model, load_model_file
+from soilbin.io.runfolder import plain_json
 
 RESPONSE = "bulk_density"
 
@@ -115,9 +116,7 @@ class CalibrationConfig(_Model):
 
     name: str = "calibration"
     workers: int | None = Field(None, ge=1, description="processes; default: all cores")
-    max_iterations: int = Field(
-        4, ge=1, description="rounds of pile search and density correction"
-    )
+    max_iterations: int = Field(4, ge=1, description="rounds of pile search and density correction")
     soil: SoilConfig = SoilConfig()
     repose: ReposeCalibration | None = ReposeCalibration()
     packing: PackingCalibration = PackingCalibration()

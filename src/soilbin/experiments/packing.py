@@ -193,7 +193,7 @@ def run_packing_scenario(
 ) -> tuple[Path, PackingResult]:
     """Run a packing scenario into a run folder: ``scenario.toml`` (a copy of *source* when
     given), ``metrics.json`` and ``packing.json``; the folder appears only when complete."""
-    from soilbin.experiments.repose import run_test_in_folder
+    from soilbin.io.runfolder import run_test_in_folder
 
     def run(folder: Path) -> PackingResult:
         return run_packing_test(scenario.test, scenario.soil, threads, progress)

@@ -41,9 +41,7 @@ Scenario files are TOML with a ``[soil]`` table (:class:`~soilbin.config.SoilCon
 
 from __future__ import annotations
 
-import json
 import math
-import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -141,78 +139,6 @@ def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
 def load_model_file(model: type[BaseModel], path: str | Path):
     """Read a TOML file and validate it into *model* (see :func:`parse_model`)."""
     return parse_model(model, read_toml(path), str(path))
-
-
-def plain_json(value):
-    """*value* with NumPy scalars made plain and non-finite floats made None (strict JSON).
-
-    Examples
-    --------
-    >>> plain_json({"a": [np.float64(1.5), float("nan")]})
-    {'a': [1.5, None]}
-    """
-    if isinstance(value, dict):
-        return {str(k): plain_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [plain_json(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def run_test_in_folder(
-    scenario, run_test, document_file: str, out_dir: str | Path,
-    source: str | Path | None = None, overwrite: bool = False,
-):  # fmt: skip
-    """Run a virtual test into a run folder that appears only when complete.
-
-    The folder holds ``scenario.toml`` (a copy of *source* when given), ``metrics.json``,
-    *document_file* (the scenario's name, the scenario and the result, as strict JSON) and what
-    *run_test* writes.
-
-    Parameters
-    ----------
-    scenario : pydantic model
-        The test's scenario, with a ``name``.
-    run_test : callable
-        ``run_test(folder)``: runs the test, may write more files into the (temporary) run
-        folder, and returns the result, an object with ``metrics()`` (values and units) and
-        ``to_dict()``.
-    document_file : str
-        Name of the JSON document, e.g. ``pile.json``.
-    out_dir, source, overwrite
-        The run folder, the scenario file and whether an existing folder is replaced.
-
-    Returns
-    -------
-    (pathlib.Path, result)
-        The run folder and what *run_test* returned.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> class Result:
-    ...     def metrics(self):
-    ...         return {"pile_height": 0.05}, {"pile_height": "m"}
-    ...     def to_dict(self):
-    ...         return {"pile_height": 0.05}
-    >>> out = pathlib.Path(tempfile.mkdtemp()) / "run"
-    >>> folder, _ = run_test_in_folder(ReposeScenario(), lambda f: Result(), "pile.json", out)
-    >>> sorted(p.name for p in folder.iterdir())
-    ['.complete', 'metrics.json', 'pile.json']
-    """
-    from soilbin.io.runfolder import run_folder, write_metrics
-
-    with run_folder(out_dir, overwrite=overwrite) as tmp:
-        if source is not None:
-            shutil.copyfile(source, tmp / "scenario.toml")
-        result = run_test(tmp)
-        write_metrics(tmp, *result.metrics())
-        document = {"name": scenario.name, "scenario": scenario.model_dump(), **result.to_dict()}
-        (tmp / document_file).write_text(json.dumps(plain_json(document), indent=2) + "\n")
-    return Path(out_dir), result
 
 
 @dataclass
@@ -617,6 +543,8 @@ def run_repose_scenario(
     ``figures/pile.png``; it appears only when complete.
     """
     import pandas as pd
+
+    from soilbin.io.runfolder import run_test_in_folder
 
     def run(folder: Path) -> ReposeResult:
         final, result = run_lifting_cylinder(scenario.test, scenario.soil, threads, progress)

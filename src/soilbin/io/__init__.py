@@ -10,7 +10,8 @@ paraview
 checkpoint
     Atomic checkpoint files for restart (:func:`~soilbin.io.checkpoint.save_checkpoint`).
 runfolder
-    A run folder that appears only when complete, ``metrics.json`` and ``forces.csv``.
+    A run folder that appears only when complete, ``metrics.json`` and ``forces.csv``; a
+    virtual test run into one, and strict JSON of results.
 lammps
     LAMMPS data files for side-by-side benchmarks.
 
