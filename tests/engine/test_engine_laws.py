@@ -60,6 +60,27 @@ def test_cohesion_areas_of_both_versions():
     assert linear_cohesion_force(k, delta, 1.1 * delta, r / 2, r, COHESION_V2_ELASTIC) == 0.0
 
 
+def test_v2_elastic_bond_never_pulls_while_k_pi_e2_is_below_5_y():
+    """V2-elastic: F_c = k π R* (δ − δ0) and F_el = K2 (δ − δ0) with K2 = 5 R* Y / e², so the
+    net force is F_el (1 − k π e² / (5 Y)): never attractive while k π e² < 5 Y — at the
+    paper's set (k 11 862 J/m³, e 0.208, Y 46 574 Pa) the bond is 0.69 % of the contact force
+    at every overlap of a load-unload cycle, the soil as good as cohesionless."""
+    k, e, y, r_star = 11862.0, 0.208, 46574.0, 0.002
+    k1 = 5 * r_star * y
+    k2 = k1 / e**2
+    ratio = k * np.pi * e**2 / (5 * y)
+    assert ratio == pytest.approx(0.00692, abs=1e-5)
+    hist = 0.0
+    cycle = np.r_[np.linspace(0.0, 3e-4, 301), np.linspace(3e-4, 0.0, 301)]
+    for d in cycle:
+        f_el, hist, _ = hscm_normal_force(d, hist, k1, k2)
+        bond = linear_cohesion_force(k, d, hist, r_star, 2 * r_star, COHESION_V2_ELASTIC)
+        assert f_el - bond >= 0.0
+        assert bond == pytest.approx(ratio * f_el, rel=1e-9, abs=1e-15)
+    v2 = linear_cohesion_force(k, 1e-5 + hist, hist, r_star, 2 * r_star, COHESION_V2)
+    assert v2 > k * np.pi * r_star * hist  # V2 keeps the pull of the flattening: k π R* δ0
+
+
 def test_cohesion_pull_off_work_equals_integral_over_plastic_overlap():
     """Quasi-static unloading of a pressed pair: the work of the net force from the plastic
     overlap δ0 to separation is the cohesion integral k π R* δ0² / 2 (V2)."""
