@@ -56,3 +56,19 @@ def test_a_climbing_draft_is_refused_as_steady_and_flagged_over_its_fallback_zon
     assert not r.detected and not r.steady
     assert (r.x_start, r.x_end) == (0.5, 0.8) and r.trend == pytest.approx(500.0, rel=0.05)
     assert abs(r.trend) * r.length > r.draft_force_sd
+
+
+def test_the_detector_stops_at_its_end_before_the_end_wall_rise():
+    """Steady at 250 N from 0.5 m, then the bin's end wall pushes the draft up over the last
+    0.2 m: over the whole record no tail is steady; up to x_end = 1.15 m the steady state
+    starts at the end of the ramp and is reported there."""
+    x = np.linspace(0.0, 1.32, 1321)
+    draft = np.minimum(500.0 * x, 250.0) + 8.0 * np.sin(2 * np.pi * x / 0.04)
+    draft += np.where(x > 1.15, 400.0 * (x - 1.15), 0.0)
+    force = np.zeros((len(x), 3))
+    force[:, 0] = -draft
+    with pytest.raises(InputError):
+        find_steady_state_start(x, draft, window=0.1, min_length=0.3)
+    r = summarize_draft(x, force, window=0.1, min_length=0.3, x_end=1.15, fallback=(0.85, 1.15))
+    assert r.detected and r.steady and (r.x_start, r.x_end) == (pytest.approx(0.5), 1.15)
+    assert r.draft_force == pytest.approx(250.0, abs=1.0)

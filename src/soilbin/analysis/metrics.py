@@ -157,6 +157,7 @@ def analyse_tillage(
     draft_window: float = 0.1,
     draft_min_length: float = 0.0,
     draft_fallback: tuple[float, float] | None = None,
+    draft_end: float | None = None,
     travel_direction: int = 1,
     speed_threshold: float | None = None,
     layer_edges=DEFAULT_LAYER_EDGES,
@@ -188,6 +189,8 @@ def analyse_tillage(
     draft_zone : (x_start, x_end), optional, m — overrides the steady-state detector.
     draft_window, draft_min_length, draft_fallback, travel_direction : see
         :func:`~soilbin.analysis.draft.summarize_draft`.
+    draft_end : float, optional, m — the steady-state detector looks no further than this tool
+        position (its ``x_end``; default: the end of the record).
     speed_threshold : float, optional, m/s — default: the largest pre-tillage speed in the zone.
     layer_edges : depths of the disturbance layers, m.
     density_box : AnalysisZone, optional — where the bulk density is measured (default: zone).
@@ -224,6 +227,7 @@ def analyse_tillage(
         travel_direction=travel_direction,
         min_length=draft_min_length,
         fallback=draft_fallback,
+        x_end=draft_end,
     )
     radius = before.nominal_radius
     lattice_zone = replace(zone, z_min=-abs(lattice_depth), z_max=0.0)

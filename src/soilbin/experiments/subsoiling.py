@@ -475,10 +475,13 @@ def measure_pass(
     """All metrics of a pass (:func:`soilbin.analysis.metrics.analyse_tillage`) by the
     scenario's ``[analysis]`` rules.
 
-    Draft: the steady-state detector over the whole travel, unless ``analysis.draft_start`` /
-    ``draft_end`` are given; where the detector finds no steady start the tool's travel across
-    the analysis zone is the collection zone (``draft_window_detected`` false), and a draft with
-    a trend is flagged (``steady_state_found`` false). *source* is the folder relative paths of
+    Draft: the steady-state detector over the travel up to the analysis zone's end (beyond it
+    the tool nears the bin's end wall, which pushes the draft up over its last two to three
+    tool depths: benchmarks/RESULTS.md, "Why the draft climbed"), unless
+    ``analysis.draft_start`` / ``draft_end`` are given; where the detector finds no steady
+    start the tool's travel across the analysis zone is the collection zone
+    (``draft_window_detected`` false), and a draft with a trend is flagged
+    (``steady_state_found`` false). *source* is the folder relative paths of
     ``analysis.furrow_profile`` are read from (default: the working directory).
     """
     a = scenario.analysis
@@ -501,7 +504,8 @@ def measure_pass(
         disturbed_by=a.disturbed_by, lattice_depth=scenario.bed.depth,
         threshold=a.gradient_threshold, measured_profile=profile, draft_zone=draft_zone,
         draft_window=window, draft_min_length=a.draft_min_length,
-        draft_fallback=(zone.x_min, zone.x_max), speed_threshold=a.speed_threshold,
+        draft_fallback=(zone.x_min, zone.x_max), draft_end=zone.x_max,
+        speed_threshold=a.speed_threshold,
         layer_edges=layer_edges(scenario), density_box=density_box(scenario),
     )  # fmt: skip
 
