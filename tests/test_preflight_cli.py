@@ -126,3 +126,23 @@ def test_packing_refuses_a_container_too_shallow_for_its_particles(tmp_path, cap
     scenario.write_text("[test]\ndepth = 0.03\n")
     line = refused(tmp_path, capsys, "packing", scenario, "--out", tmp_path / "out")
     assert line.startswith("error: test.particle_diameter = 0.008 is not allowed")
+
+
+@pytest.mark.parametrize(
+    "command, setting, message",
+    [
+        ("repose", "test.lift_speed=-1", "error: test.lift_speed = -1 is not allowed"),
+        ("packing", "test.depth=0.03", "error: test.particle_diameter = 0.008 is not allowed"),
+        ("calibrate", "packing.test.depth=0.03",
+         "error: packing.test.particle_diameter = 0.008 is not allowed"),
+        ("packing", "soil.static_friction=-0.1", "error: soil.static_friction = -0.1"),
+    ],
+)  # fmt: skip
+def test_the_virtual_tests_and_calibrate_take_set_overrides_and_validate_them(
+    tmp_path, capsys, command, setting, message
+):
+    scenario = tmp_path / "input.toml"
+    scenario.write_text("")
+    line = refused(tmp_path, capsys, command, scenario, "--out", tmp_path / "out", "--set",
+                   setting)  # fmt: skip
+    assert line.startswith(message)

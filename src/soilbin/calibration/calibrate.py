@@ -129,8 +129,9 @@ class CalibrationConfig(_Model):
         return self
 
 
-def load_calibration_config(path: str | Path) -> CalibrationConfig:
-    """Read and validate a calibration TOML file.
+def load_calibration_config(path: str | Path, overrides=()) -> CalibrationConfig:
+    """Read a calibration TOML file, set its ``KEY=VALUE`` *overrides* (``--set``) and
+    validate it.
 
     Examples
     --------
@@ -141,7 +142,7 @@ def load_calibration_config(path: str | Path) -> CalibrationConfig:
     >>> sorted(load_calibration_config(path).packing.factors)
     ['restitution', 'yield_strength']
     """
-    return load_model_file(CalibrationConfig, path)
+    return load_model_file(CalibrationConfig, path, overrides)
 
 
 def _soil_with(soil: SoilConfig, update: dict, field: str = "soil") -> SoilConfig:

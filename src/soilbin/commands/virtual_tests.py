@@ -18,29 +18,39 @@ def _add_test_command(app: typer.Typer, name: str, run_test) -> None:
         out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
         threads: int | None = typer.Option(None, "--threads", help="Engine threads."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing folder."),
+        settings: list[str] = typer.Option(
+            [], "--set", help="KEY=VALUE override, e.g. soil.static_friction=0.4 (repeatable)"
+        ),
     ) -> None:
-        typer.echo(run_test(scenario, out, threads, overwrite))
+        typer.echo(run_test(scenario, out, threads, overwrite, settings))
 
 
-def _run_test(model, check, run, scenario: Path, out: Path, threads, overwrite: bool):
-    """Read *scenario* as a *model*, check it and the run folder, announce the estimate and run
-    the test; returns *run*'s ``(folder, result)``."""
+def _run_test(model, check, run, scenario: Path, out: Path, threads, overwrite: bool, settings):
+    """Read *scenario* as a *model* with the ``--set`` *settings*, check it and the run folder,
+    announce the estimate and run the test; returns *run*'s ``(folder, result)``."""
     from soilbin import preflight
     from soilbin.experiments.repose import load_model_file
 
-    config = load_model_file(model, scenario)
+    config = load_model_file(model, scenario, settings)
     preflight.check_output(out, overwrite)
     preflight.announce(check(config, threads))
     return run(config, out, scenario, threads, overwrite=overwrite)
 
 
-def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool) -> str:
+def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool, settings) -> str:
     """Lifting-cylinder test: pile height (and angle of repose where a cone forms)."""
     from soilbin.experiments.repose import ReposeScenario, run_repose_scenario
     from soilbin.preflight import check_repose
 
     folder, result = _run_test(
-        ReposeScenario, check_repose, run_repose_scenario, scenario, out, threads, overwrite
+        ReposeScenario,
+        check_repose,
+        run_repose_scenario,
+        scenario,
+        out,
+        threads,
+        overwrite,
+        settings,
     )
     pile = result.pile
     angle = "no cone (dome)" if pile.angle_of_repose_deg is None else (
@@ -49,13 +59,20 @@ def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool) -> 
             f"{pile.pile_particles} particles in the pile; run folder {folder}")  # fmt: skip
 
 
-def _packing(scenario: Path, out: Path, threads: int | None, overwrite: bool) -> str:
+def _packing(scenario: Path, out: Path, threads: int | None, overwrite: bool, settings) -> str:
     """Packing-density test: bulk density, solid fraction, coordination, mean overlap."""
     from soilbin.experiments.packing import PackingScenario, run_packing_scenario
     from soilbin.preflight import check_packing
 
     folder, r = _run_test(
-        PackingScenario, check_packing, run_packing_scenario, scenario, out, threads, overwrite
+        PackingScenario,
+        check_packing,
+        run_packing_scenario,
+        scenario,
+        out,
+        threads,
+        overwrite,
+        settings,
     )
     return (f"bulk density {r.bulk_density:.1f} kg/m³, solid fraction {r.solid_fraction:.3f}, "
             f"coordination {r.coordination_number:.2f}, mean overlap/R "
@@ -72,6 +89,9 @@ def register(app: typer.Typer) -> None:
         config: Path = typer.Argument(..., help="Calibration TOML."),
         out: Path = typer.Option(..., "--out", help="Output folder (resumed if it exists)."),
         workers: int | None = typer.Option(None, "--workers", help="Parallel processes."),
+        settings: list[str] = typer.Option(
+            [], "--set", help="KEY=VALUE override, e.g. packing.replicates=2 (repeatable)"
+        ),
     ) -> None:
         """Friction search on the pile height, CCD of packing tests, response surface,
         optimum and confirmation, repeated until both targets are met; resumable. Writes
@@ -83,7 +103,7 @@ def register(app: typer.Typer) -> None:
 
         if workers is not None and workers < 1:
             raise InputError("--workers", workers, ">= 1")
-        calibration = load_calibration_config(config)
+        calibration = load_calibration_config(config, settings)
         preflight.check_output(out)
         preflight.announce(preflight.check_calibration(calibration, workers))
         document = run(calibration, out, workers)

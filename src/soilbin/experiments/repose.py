@@ -136,9 +136,13 @@ def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
     return validate(model, data, source, nested=False)
 
 
-def load_model_file(model: type[BaseModel], path: str | Path):
-    """Read a TOML file and validate it into *model* (see :func:`parse_model`)."""
-    return parse_model(model, read_toml(path), str(path))
+def load_model_file(model: type[BaseModel], path: str | Path, overrides=()):
+    """Read a TOML file, set its ``KEY=VALUE`` *overrides* (``--set``;
+    :func:`soilbin.config.apply_overrides`) and validate it into *model* (see
+    :func:`parse_model`)."""
+    from soilbin.config import apply_overrides
+
+    return parse_model(model, apply_overrides(read_toml(path), overrides), str(path))
 
 
 @dataclass
