@@ -73,7 +73,8 @@ VARIANTS = {
         "soil": {"friction_limit": "net", "rolling_limiter": False, "normal_dashpot": True}
     },
     "loose-C-dashpot": {
-        "soil": {"rolling_model": "C", "normal_dashpot": True}, "test": {"fill_mode": "loose"}
+        "soil": {"rolling_model": "C", "normal_dashpot": True},
+        "test": {"fill_mode": "loose"},
     },
     "loose-net-C-dashpot": {
         "soil": {"friction_limit": "net", "rolling_model": "C", "normal_dashpot": True},
@@ -87,8 +88,11 @@ VARIANTS = {
         "test": {"fill_mode": "loose"},
     },
     "cohesionless-chatter": {
-        "soil": {"cohesion_energy_density": 0.0, "adhesion_energy_density": 0.0,
-                 "rolling_limiter": False},
+        "soil": {
+            "cohesion_energy_density": 0.0,
+            "adhesion_energy_density": 0.0,
+            "rolling_limiter": False,
+        },
     },
     "loose-net-half": {
         "soil": {"friction_limit": "net", "cohesion_version": "V2-half"},
@@ -104,17 +108,26 @@ VARIANTS = {
         "test": {"fill_solid_fraction": 0.2},
     },
     "loose-net-C-half-dashpot": {
-        "soil": {"friction_limit": "net", "rolling_model": "C", "cohesion_version": "V2-half",
-                 "normal_dashpot": True},
+        "soil": {
+            "friction_limit": "net",
+            "rolling_model": "C",
+            "cohesion_version": "V2-half",
+            "normal_dashpot": True,
+        },
         "test": {"fill_mode": "loose"},
     },
     "net-C-half-dashpot": {
-        "soil": {"friction_limit": "net", "rolling_model": "C", "cohesion_version": "V2-half",
-                 "normal_dashpot": True},
+        "soil": {
+            "friction_limit": "net",
+            "rolling_model": "C",
+            "cohesion_version": "V2-half",
+            "normal_dashpot": True,
+        },
     },
     "C-damped": {"soil": {"rolling_model": "C", "rolling_damping": 0.3}},
     "loose-C-damped": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "test": {"fill_mode": "loose"}
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3},
+        "test": {"fill_mode": "loose"},
     },
     "loose-C-half-damped": {
         "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-half"},
@@ -125,10 +138,12 @@ VARIANTS = {
         "bed": {"depth": 0.2, "fill_height": 0.72},
     },
     "C-damped-wide": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"width": 0.8}
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3},
+        "bed": {"width": 0.8},
     },
     "C-damped-long": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3}, "bed": {"length": 1.6}
+        "soil": {"rolling_model": "C", "rolling_damping": 0.3},
+        "bed": {"length": 1.6},
     },
     "C-damped-elastic": {
         "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic"}
@@ -138,25 +153,42 @@ VARIANTS = {
         "test": {"fill_mode": "loose"},
     },
     "C-damped-elastic-dashpot": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic",
-                 "normal_dashpot": True},
+        "soil": {
+            "rolling_model": "C",
+            "rolling_damping": 0.3,
+            "cohesion_version": "V2-elastic",
+            "normal_dashpot": True,
+        },
     },
     "loose-C-damped-elastic-dashpot": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_version": "V2-elastic",
-                 "normal_dashpot": True},
+        "soil": {
+            "rolling_model": "C",
+            "rolling_damping": 0.3,
+            "cohesion_version": "V2-elastic",
+            "normal_dashpot": True,
+        },
         "test": {"fill_mode": "loose"},
     },
     **{
         f"loose-C-damped-elastic{extra}-seed{seed}": {
-            "soil": {"rolling_model": "C", "rolling_damping": 0.3,
-                     "cohesion_version": "V2-elastic", "normal_dashpot": extra == "-dashpot"},
+            "soil": {
+                "rolling_model": "C",
+                "rolling_damping": 0.3,
+                "cohesion_version": "V2-elastic",
+                "normal_dashpot": extra == "-dashpot",
+            },
             "test": {"fill_mode": "loose", "seed": seed},
         }
-        for extra in ("", "-dashpot") for seed in (2, 3)
+        for extra in ("", "-dashpot")
+        for seed in (2, 3)
     },
     "loose-C-damped-cohesionless": {
-        "soil": {"rolling_model": "C", "rolling_damping": 0.3, "cohesion_energy_density": 0.0,
-                 "adhesion_energy_density": 0.0},
+        "soil": {
+            "rolling_model": "C",
+            "rolling_damping": 0.3,
+            "cohesion_energy_density": 0.0,
+            "adhesion_energy_density": 0.0,
+        },
         "test": {"fill_mode": "loose"},
     },
     "loose-C-half": {

@@ -38,8 +38,9 @@ def relative(a, b) -> dict:
     return out
 
 
-def agreement(particles: int = 2000, checkpoints=(100, 300, 1000), settle_time: float = 0.3,
-              emit=None) -> list[dict]:
+def agreement(
+    particles: int = 2000, checkpoints=(100, 300, 1000), settle_time: float = 0.3, emit=None
+) -> list[dict]:
     """Run the three scenes to each checkpoint step; return (and pass to *emit*) one row per
     checkpoint."""
     side = 0.12 * (particles / 2000) ** (1 / 3)

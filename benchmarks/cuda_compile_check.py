@@ -38,13 +38,21 @@ def record(path: str) -> None:
         plate.apply_translation((0.015, 0.015, 0.03))
         turning = trimesh.creation.box((0.01, 0.01, 0.01))
         turning.apply_translation((0.015, 0.015, 0.04))
-        geoms = [*box_walls(lo, hi, 1),
-                 Cylinder("pipe", 1, base=(0.015, 0.015, 0.0), radius=0.012, length=0.05),
-                 TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0, 0, -0.2))),
-                 TriangleMesh.from_trimesh("spin", 1, turning, Motion(angular_velocity=(0, 0, 1),
-                                                                     center=(0.015, 0.015, 0.04)))]
-        sim = CudaSimulation(p, paper_loam(), geoms, options=ContactOptions(rolling_model=model),
-                             domain=((-1, -1, -1), (1, 1, 0.045)))
+        geoms = [
+            *box_walls(lo, hi, 1),
+            Cylinder("pipe", 1, base=(0.015, 0.015, 0.0), radius=0.012, length=0.05),
+            TriangleMesh.from_trimesh("plate", 1, plate, Motion(velocity=(0, 0, -0.2))),
+            TriangleMesh.from_trimesh(
+                "spin", 1, turning, Motion(angular_velocity=(0, 0, 1), center=(0.015, 0.015, 0.04))
+            ),
+        ]
+        sim = CudaSimulation(
+            p,
+            paper_loam(),
+            geoms,
+            options=ContactOptions(rolling_model=model),
+            domain=((-1, -1, -1), (1, 1, 0.045)),
+        )
         sim.drag = 10.0
         for _ in range(3):
             sim.step()
@@ -65,8 +73,10 @@ def record(path: str) -> None:
     CudaSimulation(one, paper_loam(), planes, gravity=(0, 0, 0)).step()
     with open(path, "wb") as fh:
         pickle.dump({k: sorted(v, key=str) for k, v in runtime.signatures.items()}, fh)
-    print(f"recorded {sum(len(v) for v in runtime.signatures.values())} signatures of "
-          f"{len(runtime.signatures)} kernels")
+    print(
+        f"recorded {sum(len(v) for v in runtime.signatures.values())} signatures of "
+        f"{len(runtime.signatures)} kernels"
+    )
 
 
 def compile_all(path: str, cc=(9, 0)) -> None:

@@ -46,8 +46,16 @@ def record_pass(scenario, bed, backend: str) -> list[tuple]:
         def snap(s):
             state = s.state
             order = np.argsort(state.ids)
-            rows.append((s.steps, state.position[order].copy(), state.velocity[order].copy(),
-                         state.active[order].copy(), s.geometry.last.copy(), s.contact_count))
+            rows.append(
+                (
+                    s.steps,
+                    state.position[order].copy(),
+                    state.velocity[order].copy(),
+                    state.active[order].copy(),
+                    s.geometry.last.copy(),
+                    s.contact_count,
+                )
+            )
 
         sim.add_recorder(snap, sim.dt)
         return sim
@@ -82,17 +90,23 @@ def main() -> None:
                    or not np.array_equal(a[3], b[3]) or a[5] != b[5]
                    or not np.array_equal(a[4][:, 6], b[4][:, 6]))  # fmt: skip
         if differs:
-            print(f"first difference at step {a[0]}: positions {np.abs(a[1] - b[1]).max():.3g} m,"
-                  f" velocities {np.abs(a[2] - b[2]).max():.3g} m/s, active flags "
-                  f"{int((a[3] != b[3]).sum())}, contacts {a[5]} / {b[5]}")
+            print(
+                f"first difference at step {a[0]}: positions {np.abs(a[1] - b[1]).max():.3g} m,"
+                f" velocities {np.abs(a[2] - b[2]).max():.3g} m/s, active flags "
+                f"{int((a[3] != b[3]).sum())}, contacts {a[5]} / {b[5]}"
+            )
             break
     else:
-        print(f"positions, velocities, active flags and contact counts equal over all "
-              f"{len(a_rows)} steps")
+        print(
+            f"positions, velocities, active flags and contact counts equal over all "
+            f"{len(a_rows)} steps"
+        )
     loads = max(np.abs(a[4] - b[4]).max() for a, b in zip(a_rows, b_rows, strict=True))
-    print(f"largest geometry-load difference {loads:.3g} N of "
-          f"{max(np.abs(a[4]).max() for a in a_rows):.4g} N; fewest particles awake "
-          f"{min(int(a[3].sum()) for a in a_rows)} of {len(a_rows[0][3])}")
+    print(
+        f"largest geometry-load difference {loads:.3g} N of "
+        f"{max(np.abs(a[4]).max() for a in a_rows):.4g} N; fewest particles awake "
+        f"{min(int(a[3].sum()) for a in a_rows)} of {len(a_rows[0][3])}"
+    )
 
 
 if __name__ == "__main__":

@@ -78,19 +78,25 @@ def main() -> None:
     for label, get in columns.values():
         on = np.array([get(r) for r in results["frozen"]], float)
         off = np.array([get(r) for r in results["unfrozen"]], float)
-        rows.append({
-            "metric": label, "frozen_mean": on.mean(), "unfrozen_mean": off.mean(),
-            "mean_change": float(np.mean(on - off)),
-            "largest_change": float(np.max(np.abs(on - off))),
-            "seed_sd": float(off.std(ddof=1)) if len(off) > 1 else float("nan"),
-        })
+        rows.append(
+            {
+                "metric": label,
+                "frozen_mean": on.mean(),
+                "unfrozen_mean": off.mean(),
+                "mean_change": float(np.mean(on - off)),
+                "largest_change": float(np.max(np.abs(on - off))),
+                "seed_sd": float(off.std(ddof=1)) if len(off) > 1 else float("nan"),
+            }
+        )
     suffix = "" if args.wake_distance is None else f"-{args.wake_distance:g}"
     (args.out / f"freezing_check{suffix}.json").write_text(json.dumps(rows, indent=1))
     print("| metric | frozen | unfrozen | mean change | largest change | seed-to-seed SD |")
     print("| --- | --- | --- | --- | --- | --- |")
     for r in rows:
-        print(f"| {r['metric']} | {r['frozen_mean']:.4g} | {r['unfrozen_mean']:.4g} | "
-              f"{r['mean_change']:.3g} | {r['largest_change']:.3g} | {r['seed_sd']:.3g} |")
+        print(
+            f"| {r['metric']} | {r['frozen_mean']:.4g} | {r['unfrozen_mean']:.4g} | "
+            f"{r['mean_change']:.3g} | {r['largest_change']:.3g} | {r['seed_sd']:.3g} |"
+        )
 
 
 if __name__ == "__main__":

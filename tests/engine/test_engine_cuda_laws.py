@@ -35,8 +35,20 @@ def contact_kernel(a, version, dashpot, use_net, mindlin, out):
 @cuda.jit
 def rolling_kernel(a, out):
     for k in range(cuda.grid(1), a.shape[0], cuda.gridsize(1)):
-        r = d_rolling_spring_torque(a[k, 0], a[k, 1], a[k, 2], a[k, 3], a[k, 4], a[k, 5],
-                                    a[k, 6], a[k, 7], a[k, 8], a[k, 9], a[k, 10], a[k, 11])
+        r = d_rolling_spring_torque(
+            a[k, 0],
+            a[k, 1],
+            a[k, 2],
+            a[k, 3],
+            a[k, 4],
+            a[k, 5],
+            a[k, 6],
+            a[k, 7],
+            a[k, 8],
+            a[k, 9],
+            a[k, 10],
+            a[k, 11],
+        )
         s = d_apply_rolling_resistance(a[k, 6], a[k, 7], a[k, 8], a[k, 12], a[k, 13],
                                        a[k, 9])  # fmt: skip
         for c in range(3):

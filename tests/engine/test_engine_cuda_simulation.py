@@ -276,8 +276,11 @@ def _nvvm_found() -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not _nvvm_found(), reason="libNVVM not found (pip install -e .[ptx] "
-                    "to compile the CUDA kernels to PTX without a GPU)")
+@pytest.mark.skipif(
+    not _nvvm_found(),
+    reason="libNVVM not found (pip install -e .[ptx] "
+    "to compile the CUDA kernels to PTX without a GPU)",
+)
 def test_cuda_kernels_compile_to_ptx_for_the_h100(tmp_path):
     script = Path(__file__).parents[2] / "benchmarks" / "cuda_compile_check.py"
     sigs = str(tmp_path / "sigs.pkl")

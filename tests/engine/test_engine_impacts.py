@@ -216,8 +216,10 @@ def test_type_a_without_its_limiter_rolls_the_same_then_cannot_hold_still(table_
     overshoots ω = 0 each step, and the sphere keeps spinning to and fro in place)."""
     mu_r = 0.1
     table = table_factory(e_wall=0.5, mu_wall=0.9, mu_r_wall=mu_r, k_wall=0.0)
-    options = {"limited": ContactOptions(rolling_model="A"),
-               "plain": ContactOptions(rolling_model="A", rolling_limiter=False)}
+    options = {
+        "limited": ContactOptions(rolling_model="A"),
+        "plain": ContactOptions(rolling_model="A", rolling_limiter=False),
+    }
     spins = {}
     for name, opts in options.items():
         p = Particles.from_spheres([[0.0, 0, R]], R, 2000.0, velocity=[[0.5, 0, 0]])

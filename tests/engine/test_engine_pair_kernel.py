@@ -75,8 +75,9 @@ def _scalar_forces(p, nl, tables, dt, options):
                                                         dt, kr, limit))  # fmt: skip
                 xi_new[e, 3:] = moment
                 inertia = 1 / (1 / rolling_inertia(m[i], r[i]) + 1 / rolling_inertia(m[j], r[j]))
-                moment = moment + rolling_damping_torque(*moment, *nrm, *(w[i] - w[j]), kr,
-                                                         inertia, options.rolling_damping, limit)
+                moment = moment + rolling_damping_torque(
+                    *moment, *nrm, *(w[i] - w[j]), kr, inertia, options.rolling_damping, limit
+                )
                 torque[i] += moment
                 torque[j] -= moment
             else:
@@ -88,9 +89,14 @@ def _scalar_forces(p, nl, tables, dt, options):
 @pytest.mark.parametrize("materials", ["one", "two"])
 @pytest.mark.parametrize(
     "options",
-    [ContactOptions(rolling_model="A"), ContactOptions("V1", True, True, "A"), ContactOptions(),
-     ContactOptions(rolling_damping=0.0),
-     ContactOptions("V2-elastic", tangential_model="mindlin"), ContactOptions("V2-half")],
+    [
+        ContactOptions(rolling_model="A"),
+        ContactOptions("V1", True, True, "A"),
+        ContactOptions(),
+        ContactOptions(rolling_damping=0.0),
+        ContactOptions("V2-elastic", tangential_model="mindlin"),
+        ContactOptions("V2-half"),
+    ],
 )
 @pytest.mark.parametrize("frozen", [0.0, 0.6])
 def test_vectorised_pair_kernel_equals_the_scalar_law(materials, options, frozen, rng):

@@ -132,8 +132,9 @@ class TillageAnalysis:
             "bulk_density_before": self.bulk_density_before,
             "bulk_density_after": self.bulk_density_after,
             "bulk_density_reduction_percent": self.bulk_density_reduction_percent,
-            "density_box": None if box is None else [box.x_min, box.x_max, box.y_min,
-                                                     box.y_max, box.z_min, box.z_max],
+            "density_box": None
+            if box is None
+            else [box.x_min, box.x_max, box.y_min, box.y_max, box.z_min, box.z_max],
             "performance_index": self.performance_index,
             "specific_loosening_resistance": self.specific_loosening_resistance,
         }

@@ -58,7 +58,19 @@ def _kick_drift(i, x, v, w, force, torque, mroll, mass, inertia, gx, gy, gz, dt,
 
 @njit(parallel=True, cache=True)
 def half_kick(
-    v, w, force, torque, mroll, mass, inertia, gx, gy, gz, half_dt, damping=1.0, active=None,
+    v,
+    w,
+    force,
+    torque,
+    mroll,
+    mass,
+    inertia,
+    gx,
+    gy,
+    gz,
+    half_dt,
+    damping=1.0,
+    active=None,
     limiter=True,
 ):
     """v += ½Δt (F/m + g); ω += ½Δt τ/I with the rolling resistance over ½Δt (by default

@@ -287,9 +287,7 @@ class NeighborList:
     [1, 0, 0]
     """
 
-    def __init__(
-        self, capacity: int | None = None, skin: float = 0.0008, history_width: int = 3
-    ):
+    def __init__(self, capacity: int | None = None, skin: float = 0.0008, history_width: int = 3):
         if capacity is not None and int(capacity) < 1:
             raise InputError("run.neighbor_capacity", capacity, "an integer >= 1 (or unset)")
         self.capacity = None if capacity is None else int(capacity)

@@ -481,7 +481,12 @@ class Simulation(SimulationBase):
     def _compute_forces(self) -> None:
         t0 = _time.perf_counter()
         self.contact_count = pair_forces(
-            self._p, self.neighbors, self.tables, self.dt, self.options, self.threads,
+            self._p,
+            self.neighbors,
+            self.tables,
+            self.dt,
+            self.options,
+            self.threads,
             self._live_rows(),
         )
         t1 = _time.perf_counter()

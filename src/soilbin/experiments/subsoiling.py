@@ -344,8 +344,13 @@ def simulate_pass(
 
 def _freezing(run) -> Freezing:
     """The far-field freezing of a pass: the tool is watched."""
-    return Freezing((TOOL,), run.freeze_wake_distance, run.freeze_wake_speed,
-                    sleep_speed=run.freeze_sleep_speed, sleep_time=run.freeze_sleep_time)
+    return Freezing(
+        (TOOL,),
+        run.freeze_wake_distance,
+        run.freeze_wake_speed,
+        sleep_speed=run.freeze_sleep_speed,
+        sleep_time=run.freeze_sleep_time,
+    )
 
 
 def _track_model_range(sim, record: dict, tool, bed_cfg) -> None:

@@ -190,8 +190,16 @@ def geometry_forces(
             g = bg[s]
             a_ = material[i]
             b_ = geom_mat[g]
-            pair = (tables[0, a_, b_], tables[1, a_, b_], tables[2, a_, b_], tables[3, a_, b_],
-                    tables[4, a_, b_], tables[5, a_, b_], tables[6, a_, b_], tables[7, a_, b_])
+            pair = (
+                tables[0, a_, b_],
+                tables[1, a_, b_],
+                tables[2, a_, b_],
+                tables[3, a_, b_],
+                tables[4, a_, b_],
+                tables[5, a_, b_],
+                tables[6, a_, b_],
+                tables[7, a_, b_],
+            )
             fx, fy, fz, tgx, tgy, tgz = d_geometry_contact(
                 s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, i,
                 wcount[i], v, w, mass, force, torque, mroll, geom_vel, geom_omega, geom_center,
