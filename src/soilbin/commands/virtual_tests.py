@@ -8,11 +8,13 @@ from pathlib import Path
 import typer
 
 
-def _add_test_command(app: typer.Typer, name: str, run_test) -> None:
-    """Add ``soilbin NAME SCENARIO --out DIR``, a virtual test into a run folder: *run_test*
-    takes the command's arguments and returns the line it prints; its docstring is the help."""
+def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
+    """Add ``soilbin NAME SCENARIO --out DIR``, a virtual test into a run folder: *parts*
+    returns the test's ``(model, check, run)`` (imported when the command runs); *summary*
+    turns the run's ``(folder, result)`` into the line it prints, and its docstring is the
+    command's help."""
 
-    @app.command(name, help=run_test.__doc__)
+    @app.command(name, help=summary.__doc__)
     def command(
         scenario: Path = typer.Argument(..., help="Scenario TOML: [soil] and [test] tables."),
         out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
@@ -22,36 +24,25 @@ def _add_test_command(app: typer.Typer, name: str, run_test) -> None:
             [], "--set", help="KEY=VALUE override, e.g. soil.static_friction=0.4 (repeatable)"
         ),
     ) -> None:
-        typer.echo(run_test(scenario, out, threads, overwrite, settings))
+        from soilbin import preflight
+        from soilbin.experiments.repose import load_model_file
+
+        model, check, run = parts()
+        config = load_model_file(model, scenario, settings)
+        preflight.check_output(out, overwrite)
+        preflight.announce(check(config, threads))
+        typer.echo(summary(*run(config, out, scenario, threads, overwrite=overwrite)))
 
 
-def _run_test(model, check, run, scenario: Path, out: Path, threads, overwrite: bool, settings):
-    """Read *scenario* as a *model* with the ``--set`` *settings*, check it and the run folder,
-    announce the estimate and run the test; returns *run*'s ``(folder, result)``."""
-    from soilbin import preflight
-    from soilbin.experiments.repose import load_model_file
-
-    config = load_model_file(model, scenario, settings)
-    preflight.check_output(out, overwrite)
-    preflight.announce(check(config, threads))
-    return run(config, out, scenario, threads, overwrite=overwrite)
-
-
-def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool, settings) -> str:
-    """Lifting-cylinder test: pile height (and angle of repose where a cone forms)."""
+def _repose_parts():
     from soilbin.experiments.repose import ReposeScenario, run_repose_scenario
     from soilbin.preflight import check_repose
 
-    folder, result = _run_test(
-        ReposeScenario,
-        check_repose,
-        run_repose_scenario,
-        scenario,
-        out,
-        threads,
-        overwrite,
-        settings,
-    )
+    return ReposeScenario, check_repose, run_repose_scenario
+
+
+def _repose(folder: Path, result) -> str:
+    """Lifting-cylinder test: pile height (and angle of repose where a cone forms)."""
     pile = result.pile
     angle = "no cone (dome)" if pile.angle_of_repose_deg is None else (
         f"{pile.angle_of_repose_deg:.1f}°")  # fmt: skip
@@ -59,21 +50,15 @@ def _repose(scenario: Path, out: Path, threads: int | None, overwrite: bool, set
             f"{pile.pile_particles} particles in the pile; run folder {folder}")  # fmt: skip
 
 
-def _packing(scenario: Path, out: Path, threads: int | None, overwrite: bool, settings) -> str:
-    """Packing-density test: bulk density, solid fraction, coordination, mean overlap."""
+def _packing_parts():
     from soilbin.experiments.packing import PackingScenario, run_packing_scenario
     from soilbin.preflight import check_packing
 
-    folder, r = _run_test(
-        PackingScenario,
-        check_packing,
-        run_packing_scenario,
-        scenario,
-        out,
-        threads,
-        overwrite,
-        settings,
-    )
+    return PackingScenario, check_packing, run_packing_scenario
+
+
+def _packing(folder: Path, r) -> str:
+    """Packing-density test: bulk density, solid fraction, coordination, mean overlap."""
     return (f"bulk density {r.bulk_density:.1f} kg/m³, solid fraction {r.solid_fraction:.3f}, "
             f"coordination {r.coordination_number:.2f}, mean overlap/R "
             f"{r.mean_overlap_ratio:.3f} ({r.protocol}); run folder {folder}")  # fmt: skip
@@ -81,8 +66,8 @@ def _packing(scenario: Path, out: Path, threads: int | None, overwrite: bool, se
 
 def register(app: typer.Typer) -> None:
     """Add the ``repose``, ``packing`` and ``calibrate`` commands to *app*."""
-    _add_test_command(app, "repose", _repose)
-    _add_test_command(app, "packing", _packing)
+    _add_test_command(app, "repose", _repose_parts, _repose)
+    _add_test_command(app, "packing", _packing_parts, _packing)
 
     @app.command("calibrate")
     def calibrate(
