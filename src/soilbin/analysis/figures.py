@@ -18,7 +18,8 @@ from soilbin.analysis.surface import SurfaceMetrics
 
 
 def plot_draft_force(tool_x, draft_series, result: DraftResult, path) -> Path:
-    """Draft against tool displacement with the collection zone and its mean shaded.
+    """Draft against tool displacement with the collection zone and its mean shaded; the
+    mean's label carries the trend over the zone, and says when the draft is not steady.
 
     Examples
     --------
@@ -38,7 +39,8 @@ def plot_draft_force(tool_x, draft_series, result: DraftResult, path) -> Path:
         result.x_start * 1e3,
         result.x_end * 1e3,
         colors="k",
-        label=f"mean {result.draft_force:.0f} ± {result.draft_force_sd:.0f} N",
+        label=f"mean {result.draft_force:.0f} ± {result.draft_force_sd:.0f} N, trend "
+        f"{result.trend:.0f} N/m" + ("" if result.steady else ": not steady"),
     )
     ax.set(xlabel="tool displacement (mm)", ylabel="draft force (N)")
     ax.legend(loc="lower right", fontsize=8)
