@@ -107,12 +107,14 @@ def test_example_studies_expand_at_demo_and_paper_size(
     stem, demo_counts, paper_counts, axis, demo, paper
 ):
     """(runs, beds) at demo size and at paper size (the paper-size comparison shares one bed
-    between its two tools)."""
-    from soilbin.config import parse_scenario
+    between its two tools); the demo-size studies use the demo's bin."""
+    from soilbin.config import load_scenario, parse_scenario
 
+    demo_bed = load_scenario(EXAMPLES.parent / "demo.toml").bed
     for suffix, length, diameter, values, counts in (
-        ("", 1.5, 0.012, demo, demo_counts), ("_paper", 2.0, 0.008, paper, paper_counts)
-    ):  # fmt: skip
+        ("", demo_bed.length, demo_bed.particle_diameter, demo, demo_counts),
+        ("_paper", 2.0, 0.008, paper, paper_counts),
+    ):
         study = load_study(EXAMPLES / f"{stem}{suffix}.toml")
         assert (len(study.runs), len(study.beds)) == counts
         assert study.axes[axis] == values
