@@ -72,3 +72,9 @@ def test_the_detector_stops_at_its_end_before_the_end_wall_rise():
     r = summarize_draft(x, force, window=0.1, min_length=0.3, x_end=1.15, fallback=(0.85, 1.15))
     assert r.detected and r.steady and (r.x_start, r.x_end) == (pytest.approx(0.5), 1.15)
     assert r.draft_force == pytest.approx(250.0, abs=1.0)
+
+
+def test_a_detector_end_beyond_the_record_ends_the_window_with_the_record():
+    x, force = _record()
+    r = summarize_draft(x, force, min_length=0.3, x_end=3.0)
+    assert r.detected and r.x_end == pytest.approx(2.0)

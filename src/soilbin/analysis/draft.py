@@ -186,7 +186,8 @@ def summarize_draft(
     if detected:
         try:
             start = find_steady_state_start(x, draft, window, min_length, x_end)
-            end = float(x[-1]) if x_end is None else float(x_end)
+            beyond = x_end is None or abs(x_end - x[0]) >= abs(x[-1] - x[0])
+            end = float(x[-1]) if beyond else float(x_end)  # never past the record's end
         except InputError:
             if fallback is None:
                 raise
