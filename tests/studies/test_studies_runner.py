@@ -229,3 +229,17 @@ def test_a_run_function_returning_no_dict_fails_that_run(tmp_path):
     assert outcome.failed == 1
     with ResultsStore(tmp_path) as store:
         assert "returned float, not a dict" in store.runs_frame()["error"].iloc[0]
+
+
+def _bed_with_report(bed, bed_dir):
+    toy.prepare_bed(bed, bed_dir)
+    (bed_dir / "bed.json").write_text(json.dumps({"particles_kept": 1234}))
+
+
+def test_a_bed_report_written_by_the_preparer_is_kept_in_the_bed_record(tmp_path):
+    study = make_study(kinds=("bioinspired",), depths=(0.1,), seeds=(1,))
+    run_synchronously(study, tmp_path, bed=_bed_with_report)
+    (bed_id,) = study.beds
+    record = json.loads((tmp_path / "beds" / bed_id / "bed.json").read_text())
+    assert record["id"] == bed_id and record["parameters"] == study.beds[bed_id].parameters
+    assert record["report"] == {"particles_kept": 1234}

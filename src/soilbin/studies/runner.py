@@ -256,7 +256,9 @@ def prepare_bed_task(
     progress_lines: bool = False,
 ) -> dict[str, Any]:
     """Prepare one bed into ``beds_root/bed_id`` unless it is already complete (with
-    *progress_lines*, the preparation's progress lines named ``bed <id>``).
+    *progress_lines*, the preparation's progress lines named ``bed <id>``). Its ``bed.json``
+    holds the bed's id and parameters, and under ``report`` the report the preparer wrote
+    there (:func:`soilbin.experiments.bed.prepare_bed_from_params` writes one).
 
     Returns a result mapping: ``status`` (``done``/``failed``), ``started``, ``finished``
     (POSIX s), ``error`` and ``bed_dir``.
@@ -271,7 +273,11 @@ def prepare_bed_task(
     try:
         with study_task(f"bed {bed_id}", progress_lines):
             prepare_bed_function(copy.deepcopy(parameters), partial)
-        (partial / "bed.json").write_text(json.dumps({"id": bed_id, "parameters": parameters}))
+        record = {"id": bed_id, "parameters": parameters}
+        written = partial / "bed.json"  # the preparer's own report, if it wrote one, is kept
+        if written.is_file():
+            record["report"] = json.loads(written.read_text())
+        written.write_text(json.dumps(record, indent=2))
         _replace_folder(partial, final)
     except Exception:
         return {
