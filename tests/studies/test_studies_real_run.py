@@ -38,15 +38,22 @@ zone_start = 0.02
 """
 
 
-def test_a_study_of_real_runs_shares_its_bed_and_reports(tmp_path, capsys):
+def test_a_study_of_real_runs_shares_its_bed_and_reports(tmp_path, capsys, monkeypatch):
+    """... and, with no terminal, writes the bed's and each pass's progress lines by id."""
+    monkeypatch.setenv("SOILBIN_PROGRESS_INTERVAL", "1e-9")
     study = tmp_path / "study.toml"
     study.write_text(STUDY)
     out = tmp_path / "out"
     with pytest.raises(SystemExit) as caught:
-        main(["study", str(study), "--out", str(out), "--scheduler", "synchronous",
-              "--no-progress"])  # fmt: skip
+        main(["study", str(study), "--out", str(out), "--scheduler", "synchronous"])
     assert caught.value.code == 0
-    assert "2 runs; 0 already done, 0 recovered, 2 done now, 0 failed" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "2 runs; 0 already done, 0 recovered, 2 done now, 0 failed" in captured.out
+    lines = captured.err.splitlines()
+    assert any(x.startswith("soilbin: bed ") and ": settling bed" in x for x in lines)
+    passes = [x for x in lines if x.startswith("soilbin: run ") and ": tool pass, " in x]
+    assert len({x.split(":")[1] for x in passes}) == 2  # both runs, named
+    assert all(" s of the pass: t = " in x for x in passes)
     assert len(list((out / "beds").iterdir())) == 1  # one bed for both tools
     with pytest.raises(SystemExit) as caught:
         main(["report", str(out)])
