@@ -42,8 +42,9 @@ class SoilConfig(_Model):
     damping_factor: float = Field(0.05, ge=0)
     stiffness_factor: float = Field(0.95, gt=0)
     cohesion_version: Literal["V1", "V2", "V2-half", "V2-elastic"] = Field(
-        "V2", description="cohesion contact area (soilbin.engine.laws.cohesion)"
-    )
+        "V2", description="cohesion contact area (soilbin.engine.laws.cohesion); V2-elastic "
+        "is cohesionless in effect while k π e² < 5 Y (docs/contact_models.md)",
+    )  # fmt: skip
     rolling_model: Literal["A", "C"] = Field(
         "C", description="rolling friction: C (elastic–plastic spring, the default: see "
         "docs/contact_models.md, Calibration evidence) or A (EDEM's constant torque)",

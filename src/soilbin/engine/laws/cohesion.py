@@ -12,7 +12,10 @@ density in J/m³ and A the contact area of the chosen reading of EDEM's models:
   geometry) when V1 is the exact intersection of the spheres (π R δ for equal spheres, 2π R_i δ
   for a sphere cut by a plane);
 - ``V2-elastic``: A = π R* (δ − δ0), from the elastic part of the overlap only (δ0 the HSCM
-  plastic overlap): a plastically flattened contact is not held by its flattening.
+  plastic overlap): a plastically flattened contact is not held by its flattening. Against
+  the HSCM force K2 (δ − δ0), K2 = 5 R* Y / e², the bond is the fraction k π e² / (5 Y) of
+  it, so the contact never pulls while k π e² < 5 Y: cohesionless in effect (0.69 % at the
+  paper's set; docs/contact_models.md).
 """
 
 from numba import njit
