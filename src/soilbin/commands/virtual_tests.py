@@ -75,7 +75,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="Output folder (resumed if it exists)."),
         workers: int | None = typer.Option(None, "--workers", help="Parallel processes."),
         settings: list[str] = typer.Option(
-            [], "--set", help="KEY=VALUE override, e.g. packing.replicates=2 (repeatable)"
+            [], "--set", help="KEY=VALUE override, e.g. packing.center_points=3 (repeatable)"
         ),
     ) -> None:
         """Friction search on the pile height, CCD of packing tests, response surface,
