@@ -89,10 +89,11 @@ def plot_surface_profile(y, z, metrics: SurfaceMetrics, path, *, level: float = 
     >>> p.exists()
     True
     """
-    fig = Figure(figsize=(6, 3.5))
+    fig = Figure(figsize=(6, 4.3))
     ax = fig.subplots()
     draw_surface_measures(ax, y, z, metrics, level=level)
-    ax.legend(fontsize=8, loc="lower right")
+    # below the axes: inside, it covered a crest of the profile it explains
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     return _save(fig, path)
 
 
