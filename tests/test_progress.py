@@ -19,6 +19,25 @@ def test_a_run_without_a_terminal_writes_progress_lines(capsys, monkeypatch):
     assert "particle-steps/s" in lines[-1] and "ETA" in lines[-1]
 
 
+def test_a_run_that_is_part_of_a_longer_stage_counts_the_stage(capsys, monkeypatch):
+    """A pass run in checkpoint segments: the line counts from the segment's start within the
+    pass to the pass's end, and the time left is the pass's, not the segment's."""
+    import itertools
+
+    from soilbin.engine import simulation
+
+    clock = itertools.count()  # a wall clock that advances 1 s each time it is read
+    monkeypatch.setattr(simulation._time, "perf_counter", lambda: float(next(clock)))
+    monkeypatch.setenv("SOILBIN_PROGRESS_INTERVAL", "1e-9")
+    _sim().run(0.05, label="tool pass", span=(0.25, 1.0))
+    last = [x for x in capsys.readouterr().err.splitlines() if x][-1]
+    done = float(last.split("t = ")[1].split(" of ")[0])
+    assert " of 1.000 s" in last and 0.29 < done <= 0.30 + 1e-9
+    assert f"({100 * done:.0f} %)" in last
+    h, m, s = (int(v) for v in last.split("ETA ")[1].split(":"))
+    assert 3600 * h + 60 * m + s >= 10  # 0.7 s of the pass left at 0.05 s per >= 1 s
+
+
 def test_quiet_runs_write_nothing(capsys, monkeypatch):
     monkeypatch.setenv("SOILBIN_PROGRESS_INTERVAL", "1e-9")
     _sim().run(0.05, progress=False)

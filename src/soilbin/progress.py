@@ -119,15 +119,25 @@ class ProgressLines:
         self.start = time.perf_counter()
         self.last = self.start
 
-    def update(self, done: str, fraction: float, rate: str = "", force: bool = False) -> None:
+    def update(
+        self,
+        done: str,
+        fraction: float,
+        rate: str = "",
+        force: bool = False,
+        left: float | None = None,
+    ) -> None:
         """Write the line *done* (what is done, in the stage's words) with the *fraction*
-        done (0–1), an optional *rate*, and the time left, if one is due (or *force*)."""
+        done (0–1), an optional *rate*, and the time left (*left*, s of wall time, or else
+        estimated from the fraction done since this object began), if one is due (or
+        *force*)."""
         now = time.perf_counter()
         if not force and now - self.last < self.interval:
             return
         self.last = now
-        elapsed = now - self.start
-        left = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("inf")
+        if left is None:
+            elapsed = now - self.start
+            left = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("inf")
         parts = [f"{done} ({100.0 * fraction:.0f} %)"]
         if rate:
             parts.append(rate)

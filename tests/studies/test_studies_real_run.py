@@ -51,9 +51,12 @@ def test_a_study_of_real_runs_shares_its_bed_and_reports(tmp_path, capsys, monke
     assert "2 runs; 0 already done, 0 recovered, 2 done now, 0 failed" in captured.out
     lines = captured.err.splitlines()
     assert any(x.startswith("soilbin: bed ") and ": settling bed" in x for x in lines)
-    passes = [x for x in lines if x.startswith("soilbin: run ") and ": tool pass, " in x]
+    passes = [x for x in lines if x.startswith("soilbin: run ") and ": tool pass: t = " in x]
     assert len({x.split(":")[1] for x in passes}) == 2  # both runs, named
-    assert all(" s of the pass: t = " in x for x in passes)
+    totals = {x.split(":")[1]: set() for x in passes}
+    for x in passes:  # each counts its whole pass, across checkpoint segments
+        totals[x.split(":")[1]].add(x.split(" of ")[1].split(" s")[0])
+    assert all(len(t) == 1 for t in totals.values())
     assert len(list((out / "beds").iterdir())) == 1  # one bed for both tools
     with pytest.raises(SystemExit) as caught:
         main(["report", str(out)])

@@ -254,11 +254,22 @@ class SimulationBase:
             _, callback = self.events.pop(0)
             callback(self)
 
-    def run(self, duration: float, progress: bool | None = None, label: str = "DEM") -> None:
-        """Advance *duration* seconds of simulated time."""
+    def run(
+        self,
+        duration: float,
+        progress: bool | None = None,
+        label: str = "DEM",
+        span: tuple[float, float] | None = None,
+    ) -> None:
+        """Advance *duration* seconds of simulated time.
+
+        *span* = (done, total), in s, places this run in a longer stage run in parts (a pass
+        in checkpoint segments): the progress then counts the stage's time, from *done* of
+        *total*, and its time left is the stage's, at this part's rate.
+        """
         if not duration >= 0.0:
             raise InputError("duration", duration, ">= 0")
-        self.run_until(None, duration, progress=progress, label=label)
+        self.run_until(None, duration, progress=progress, label=label, span=span)
 
     def run_until(
         self,
@@ -267,13 +278,15 @@ class SimulationBase:
         check_interval: float | None = None,
         progress: bool | None = None,
         label: str = "DEM",
+        span: tuple[float, float] | None = None,
     ) -> bool:
         """Step until ``condition(sim)`` is true (checked every *check_interval* s) or
         *max_duration* s have passed; return whether the condition was met (a *condition* of
-        None runs the whole duration)."""
+        None runs the whole duration; *span* as in :meth:`run`)."""
         n_steps = math.ceil(max_duration / self.dt - 1e-9)
         check = max(1, round((check_interval or self.dt) / self.dt))
-        bar = _Progress(label, n_steps * self.dt, self, progress)
+        done, total = span if span is not None else (0.0, n_steps * self.dt)
+        bar = _Progress(label, total, self, progress, done=done)
         met = False
         with bar:
             for k in range(n_steps):
@@ -617,14 +630,18 @@ class Simulation(SimulationBase):
 
 class _Progress:
     """A rich progress bar on a terminal (simulated time, particle-steps/s, time left); where
-    stderr is not a terminal, a progress line every 30 s (:mod:`soilbin.progress`)."""
+    stderr is not a terminal, a progress line every 30 s (:mod:`soilbin.progress`).
 
-    def __init__(self, label, total_time, sim, enabled):
+    The stage is *total* s of simulated time long, *done* of them before this run began (a
+    stage run in parts); the time left is the stage's, at this run's rate."""
+
+    def __init__(self, label, total_time, sim, enabled, done=0.0):
         tty = sys.stderr.isatty()
         self.bar_mode = bool(enabled) if enabled is not None else tty
         self.line_mode = enabled is None and not tty
         self.sim = sim
         self.total = total_time
+        self.done0 = done
         self.label = label
 
     def __enter__(self):
@@ -636,21 +653,18 @@ class _Progress:
 
             self.lines = ProgressLines(self.label)
         if self.bar_mode:
-            from rich.progress import (
-                BarColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             self.bar = Progress(
                 TextColumn("{task.description}"), BarColumn(),
                 TextColumn("t = {task.fields[t]:.4f} s"), TextColumn("{task.fields[rate]}"),
-                TimeElapsedColumn(), TimeRemainingColumn(), transient=False,
+                TimeElapsedColumn(), TextColumn("ETA {task.fields[left]}"), transient=False,
             )  # fmt: skip
             self.bar.start()
-            self.task = self.bar.add_task(self.label, total=self.total, t=self.sim.time, rate="")
+            self.task = self.bar.add_task(
+                self.label, total=self.total, completed=self.done0, t=self.sim.time, rate="",
+                left="?",
+            )  # fmt: skip
         return self
 
     def _rate(self) -> str:
@@ -658,20 +672,30 @@ class _Progress:
         rate = (self.sim.steps - self.s0) * self.sim.n / elapsed
         return f"{rate / 1e6:.2f} M particle-steps/s"
 
+    def _left(self, done: float) -> float:
+        """Wall s left to the stage's end at this run's rate of simulated time."""
+        ran = self.sim.time - self.time0
+        elapsed = _time.perf_counter() - self.t0
+        return elapsed * max(self.total - done, 0.0) / ran if ran > 0 else float("inf")
+
     def update(self, _k):
+        if not (self.bar_mode or self.line_mode):
+            return
+        from soilbin.progress import format_duration
+
+        done = self.done0 + self.sim.time - self.time0
+        left = self._left(done)
         if self.bar_mode:
-            self.bar.update(
-                self.task,
-                completed=(self.sim.steps - self.s0) * self.sim.dt,
-                t=self.sim.time,
-                rate=self._rate(),
-            )
-        elif self.line_mode:
-            done = self.sim.time - self.time0
+            left = format_duration(left)
+            rate = self._rate()
+            self.bar.update(self.task, completed=done, t=self.sim.time, rate=rate, left=left)
+        else:
             fraction = min(1.0, done / self.total) if self.total > 0 else 1.0
-            self.lines.update(f"t = {done:.3f} of {self.total:.3f} s", fraction, self._rate())
+            line = f"t = {done:.3f} of {self.total:.3f} s"
+            self.lines.update(line, fraction, self._rate(), left=left)
 
     def __exit__(self, *exc):
         if self.bar_mode:
-            self.bar.update(self.task, completed=self.total, t=self.sim.time)
+            done = self.done0 + self.sim.time - self.time0
+            self.bar.update(self.task, completed=done, t=self.sim.time, left="0:00:00")
             self.bar.stop()

@@ -292,10 +292,8 @@ def simulate_pass(
     while sim.time < total - 0.5 * sim.dt:
         until = travel_end if "end" not in frames else total
         chunk = min(run.checkpoint_interval, until - sim.time)
-        if chunk > 0.5 * sim.dt:  # the pass runs in checkpoint segments: say which
-            done = sim.time - t0
-            part = f"{label}, {done:.2f}–{done + chunk:.2f} of {total - t0:.2f} s of the pass"
-            sim.run(chunk, progress=progress, label=part)
+        if chunk > 0.5 * sim.dt:  # in checkpoint segments; the progress counts the pass
+            sim.run(chunk, progress=progress, label=label, span=(sim.time - t0, total - t0))
         if "end" not in frames and sim.time >= travel_end - 0.5 * sim.dt:
             frames["end"] = _frame(sim.state)
             frames["end_time"] = sim.time - t0
