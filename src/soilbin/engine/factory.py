@@ -48,7 +48,12 @@ def size_factors(n, distribution="uniform", size_range=(0.95, 1.05), seed=0) -> 
     raise InputError("size_distribution", distribution, "'uniform' or 'normal'")
 
 
-def _jittered_lattice(lo, hi, spacing, d_max, rng):
+def _lattice_sites(lo, hi, diameter, size_range, spacing_factor, seed):
+    """The ``lattice`` method's jittered sites (m) in the box ``lo``–``hi``, jitter drawn from
+    *seed*, and the largest diameter d_max (m) whose multiple sets their spacing."""
+    rng = np.random.default_rng(seed)
+    d_max = diameter * size_range[1]
+    spacing = spacing_factor * d_max
     lo = np.asarray(lo, float)
     hi = np.asarray(hi, float)
     counts = np.floor((hi - lo - d_max) / spacing).astype(int) + 1
@@ -59,7 +64,13 @@ def _jittered_lattice(lo, hi, spacing, d_max, rng):
     # centre the lattice in the region, then jitter within the free gap
     grid += 0.5 * ((hi - lo) - (d_max + spacing * (counts - 1)))
     gap = spacing - d_max
-    return grid + rng.uniform(-0.5 * gap, 0.5 * gap, grid.shape)
+    return grid + rng.uniform(-0.5 * gap, 0.5 * gap, grid.shape), d_max
+
+
+def _lattice_spheres(sites, diameter, density, material, distribution, size_range, seed):
+    """Spheres at the ``lattice`` method's *sites* (m), sizes drawn from *seed* + 1."""
+    radii = 0.5 * diameter * size_factors(len(sites), distribution, size_range, seed + 1)
+    return Particles.from_spheres(sites, radii, density, material)
 
 
 @njit(cache=True)
@@ -184,15 +195,12 @@ def fill_box(
                                       material)  # fmt: skip
     if method != "lattice":
         raise InputError("method", method, "'lattice' or 'random'")
-    rng = np.random.default_rng(seed)
-    d_max = diameter * size_range[1]
-    sites = _jittered_lattice(lo, hi, spacing_factor * d_max, d_max, rng)
+    sites, _ = _lattice_sites(lo, hi, diameter, size_range, spacing_factor, seed)
     if count is not None:
         if count > len(sites):
             raise InputError("count", count, f"<= {len(sites)} sites that fit in the box")
         sites = sites[np.argsort(sites[:, 2], kind="stable")[:count]]
-    radii = 0.5 * diameter * size_factors(len(sites), distribution, size_range, seed + 1)
-    return Particles.from_spheres(sites, radii, density, material)
+    return _lattice_spheres(sites, diameter, density, material, distribution, size_range, seed)
 
 
 def fill_cylinder(
@@ -218,10 +226,7 @@ def fill_cylinder(
     cx, cy = center
     lo = (cx - radius, cy - radius, z_range[0])
     hi = (cx + radius, cy + radius, z_range[1])
-    rng = np.random.default_rng(seed)
-    d_max = diameter * size_range[1]
-    sites = _jittered_lattice(lo, hi, spacing_factor * d_max, d_max, rng)
+    sites, d_max = _lattice_sites(lo, hi, diameter, size_range, spacing_factor, seed)
     inside = np.hypot(sites[:, 0] - cx, sites[:, 1] - cy) <= radius - 0.5 * d_max
     sites = sites[inside]
-    radii = 0.5 * diameter * size_factors(len(sites), distribution, size_range, seed + 1)
-    return Particles.from_spheres(sites, radii, density, material)
+    return _lattice_spheres(sites, diameter, density, material, distribution, size_range, seed)
