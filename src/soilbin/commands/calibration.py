@@ -5,17 +5,25 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Annotated
 
 import pandas as pd
 import typer
 
 from soilbin.errors import InputError
 
+# the option the fits and the optimisation share
+AsJson = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
-def _read_table(path: Path) -> pd.DataFrame:
+
+def _require_csv(path: Path) -> Path:
     if not path.is_file():
         raise InputError("file", str(path), "an existing CSV file")
-    return pd.read_csv(path)
+    return path
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    return pd.read_csv(_require_csv(path))
 
 
 def _factor_list(text: str) -> list[str]:
@@ -60,7 +68,7 @@ def register(app: typer.Typer) -> None:
     @shear_app.command("fit")
     def shear_fit(
         file: Path = typer.Argument(..., help="CSV with normal and shear stress columns (Pa)."),
-        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+        as_json: AsJson = False,
         figure: Path | None = typer.Option(None, "--figure", help="Write the envelope plot."),
     ) -> None:
         """Fit a Mohr–Coulomb envelope: intercept (cohesion/adhesion, Pa) and friction angle."""
@@ -70,9 +78,7 @@ def register(app: typer.Typer) -> None:
             read_shear_tests,
         )
 
-        if not file.is_file():
-            raise InputError("file", str(file), "an existing CSV file")
-        sigma, tau = read_shear_tests(file)
+        sigma, tau = read_shear_tests(_require_csv(file))
         fit = fit_mohr_coulomb(sigma, tau)
         if figure is not None:
             plot_failure_envelope(fit, sigma, tau, figure)
@@ -97,7 +103,7 @@ def register(app: typer.Typer) -> None:
     @friction_app.command("incline")
     def friction_incline(
         angles: list[float] = typer.Argument(..., help="Sliding angles, degrees."),
-        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+        as_json: AsJson = False,
     ) -> None:
         """Static friction coefficient μ = tan θ of each inclined-plane test, mean ± SD."""
         from soilbin.calibration.friction import friction_from_incline
@@ -145,7 +151,7 @@ def register(app: typer.Typer) -> None:
         response: str = typer.Option(..., "--response", help="Response column."),
         factors: str = typer.Option(..., "--factors", help="Comma-separated factor columns."),
         reduce: float | None = typer.Option(None, "--reduce", help="Drop terms with p > ALPHA."),
-        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+        as_json: AsJson = False,
         contours: Path | None = typer.Option(None, "--contours", help="Write contour plots."),
     ) -> None:
         """Fit a quadratic response surface in coded units with ANOVA and lack of fit."""
@@ -166,7 +172,7 @@ def register(app: typer.Typer) -> None:
         factors: str = typer.Option(..., "--factors", help="Comma-separated factor columns."),
         target: float = typer.Option(..., "--target", help="Response value to hit."),
         reduce: float | None = typer.Option(None, "--reduce", help="Drop terms with p > ALPHA."),
-        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+        as_json: AsJson = False,
     ) -> None:
         """Factor settings in the design space whose prediction hits the target."""
         from soilbin.calibration.rsm import optimize_to_target
