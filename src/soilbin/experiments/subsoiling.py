@@ -51,6 +51,11 @@ from soilbin.progress import task_progress
 SETTLE_AFTER = 0.15  # s of rest after the tool stops, before the after-state
 TOOL = "tool"
 MODEL_RANGE_INTERVAL = 0.01  # s between samples of the overlaps and coordination numbers
+#: Tool depths short of the bin's end wall where the draft stops being collected: nearer, the
+#: wall raises it (benchmarks/RESULTS.md, "Demo": in a 2.4 m bin both shanks' drafts stay
+#: flat to their stops 5.5–6 depths short of the wall; in the 1.9 m bin the conventional's
+#: rose over its last 0.3 m, to a stop 1.3 depths short of it).
+END_WALL_DEPTHS = 5.0
 log = logging.getLogger("soilbin")
 
 
@@ -95,6 +100,24 @@ def analysis_zone(scenario: Scenario) -> AnalysisZone:
         z_min=-min(a.layers * a.layer_depth, bed.depth),
         z_max=0.0,
     )
+
+
+def draft_detection_end(scenario: Scenario) -> float:
+    """How far along the bin (m) the steady-state detector reads the draft: to the tool's stop,
+    but no nearer the end wall than ``END_WALL_DEPTHS`` tool depths, and at least to the
+    analysis zone's end.
+
+    Examples
+    --------
+    >>> from soilbin.config import parse_scenario
+    >>> s = {"tool": {"depth": 0.12}, "analysis": {"zone_start": 0.9, "zone_length": 0.6}}
+    >>> draft_detection_end(parse_scenario({**s, "bed": {"length": 1.9}}))  # the zone's end
+    1.5
+    >>> round(draft_detection_end(parse_scenario({**s, "bed": {"length": 2.4}})), 6)
+    1.8
+    """
+    zone = analysis_zone(scenario)
+    return max(zone.x_max, scenario.bed.length - END_WALL_DEPTHS * scenario.tool.depth)
 
 
 def layer_edges(scenario: Scenario) -> tuple[float, ...]:
@@ -480,9 +503,8 @@ def measure_pass(
     """All metrics of a pass (:func:`soilbin.analysis.metrics.analyse_tillage`) by the
     scenario's ``[analysis]`` rules.
 
-    Draft: the steady-state detector over the travel up to the analysis zone's end (beyond it
-    the tool nears the bin's end wall, which pushes the draft up over its last two to three
-    tool depths: benchmarks/RESULTS.md, "Why the draft climbed"), unless
+    Draft: the steady-state detector over the travel up to the tool's stop, but no nearer the
+    end wall than it lets the draft be (:func:`draft_detection_end`), unless
     ``analysis.draft_start`` / ``draft_end`` are given; where the detector finds no steady
     start the tool's travel across the analysis zone is the collection zone
     (``draft_window_detected`` false), and a draft with a trend is flagged
@@ -509,7 +531,7 @@ def measure_pass(
         disturbed_by=a.disturbed_by, lattice_depth=scenario.bed.depth,
         threshold=a.gradient_threshold, measured_profile=profile, draft_zone=draft_zone,
         draft_window=window, draft_min_length=a.draft_min_length,
-        draft_fallback=(zone.x_min, zone.x_max), draft_end=zone.x_max,
+        draft_fallback=(zone.x_min, zone.x_max), draft_end=draft_detection_end(scenario),
         speed_threshold=a.speed_threshold,
         layer_edges=layer_edges(scenario), density_box=density_box(scenario),
     )  # fmt: skip
