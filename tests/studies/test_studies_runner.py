@@ -7,7 +7,7 @@ import studies_toy_functions as toy
 
 from soilbin.errors import InputError
 from soilbin.studies.runner import StudyOutcome, run_study
-from soilbin.studies.spec import expand_study
+from soilbin.studies.spec import expand_study, scenario_study
 from soilbin.studies.store import ResultsStore
 
 BASE = {
@@ -243,3 +243,27 @@ def test_a_bed_report_written_by_the_preparer_is_kept_in_the_bed_record(tmp_path
     record = json.loads((tmp_path / "beds" / bed_id / "bed.json").read_text())
     assert record["id"] == bed_id and record["parameters"] == study.beds[bed_id].parameters
     assert record["report"] == {"particles_kept": 1234}
+
+
+def _weigh(scenario, bed_dir, run_dir):
+    """A run without a bed: refuses a negative mass, else returns its weight (N)."""
+    assert bed_dir is None
+    if scenario["mass"] < 0:
+        raise InputError("mass", scenario["mass"], ">= 0")
+    return {"weight": 9.81 * scenario["mass"]}
+
+
+def test_a_study_without_beds_runs_its_scenarios_and_hands_back_refusals(tmp_path):
+    study = scenario_study("weighing", [("light", {"mass": 1.0}), ("bad", {"mass": -1.0}),
+                                        ("heavy", {"mass": 2.0})], "m:unused")  # fmt: skip
+    outcome = run_study(study, tmp_path, _weigh, scheduler="synchronous", progress=False)
+    assert (outcome.done, outcome.failed) == (2, 1)
+    bad = study.runs[1].id
+    assert list(outcome.refused) == [bad] and outcome.refused[bad].field == "mass"
+    assert not (tmp_path / "beds").exists()
+    with ResultsStore(tmp_path) as store:
+        runs = store.runs_frame()
+    assert runs["bed_id"].isna().all()
+    assert json.loads(runs["metrics"].iloc[2]) == {"weight": 9.81 * 2.0}
+    again = run_study(study, tmp_path, _weigh, scheduler="synchronous", progress=False)
+    assert (again.skipped, again.failed, list(again.refused)) == (2, 1, [bad])

@@ -4,6 +4,7 @@ Layout of a study folder ``DIR``::
 
     DIR/study.sqlite          the results store (see soilbin.studies.store)
     DIR/beds/<bed id>/        one prepared bed per distinct ``bed`` table, shared by its runs
+                              (none in a study without beds)
     DIR/runs/<run id>/        one folder per run: run.json, metrics.json and what the run wrote
     DIR/runs/<run id>.failed/ the folder of a failed run's last attempt, with error.txt
 
@@ -13,7 +14,9 @@ again skips the done runs, recovers runs whose folder is complete but whose resu
 missed (the study was killed between the two), and runs the rest again, including those left
 ``running`` or ``failed`` by an earlier invocation — an interrupted bed preparation or pass
 continues from the checkpoint it left in its ``.partial-<id>`` folder, so the study ends as an
-uninterrupted one would.
+uninterrupted one would. A run whose function refuses its input (raises
+:class:`~soilbin.errors.InputError`) fails like any other and is also handed back to the
+caller, in :attr:`StudyOutcome.refused`.
 
 Where the runs execute
 ----------------------
@@ -56,7 +59,7 @@ import time
 import traceback
 import uuid
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -65,8 +68,9 @@ from soilbin.progress import study_task
 from soilbin.studies.spec import Study, StudyRun
 from soilbin.studies.store import ResultsStore
 
-RunFunction = Callable[[dict, Path, Path], dict]
-"""``run_function(scenario, bed_dir, run_dir) -> metrics`` (a JSON-serialisable dict)."""
+RunFunction = Callable[[dict, Path | None, Path], dict]
+"""``run_function(scenario, bed_dir, run_dir) -> metrics`` (a JSON-serialisable dict);
+``bed_dir`` is None in a study without beds."""
 BedFunction = Callable[[dict, Path], None]
 """``prepare_bed_function(bed_params, bed_dir) -> None``: writes the prepared bed into bed_dir."""
 
@@ -92,6 +96,9 @@ class StudyOutcome:
         Runs completed by this invocation.
     failed : int
         Runs that failed in this invocation.
+    refused : dict
+        Run id → the :class:`~soilbin.errors.InputError` of each failed run whose function
+        refused its input (it runs again next time, like every failed run).
     """
 
     total: int
@@ -99,6 +106,7 @@ class StudyOutcome:
     recovered: int
     done: int
     failed: int
+    refused: dict[str, InputError] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -162,7 +170,8 @@ def run_study(
         The study folder (created if missing); see the module docstring for its layout.
     run_function, prepare_bed_function : callable or str, optional
         The functions, or their dotted names; default: the study's ``runner`` and
-        ``bed_preparer``. Resolved here, before anything runs.
+        ``bed_preparer`` (None in a study without beds: its runs get no bed folder).
+        Resolved here, before anything runs.
     workers : int, optional
         Worker processes of the local cluster (default: the number of CPUs).
     scheduler : str, optional
@@ -209,7 +218,8 @@ def run_study(
     out_dir = Path(out_dir)
     runs_root, beds_root = out_dir / "runs", out_dir / "beds"
     runs_root.mkdir(parents=True, exist_ok=True)
-    beds_root.mkdir(parents=True, exist_ok=True)
+    if study.beds:
+        beds_root.mkdir(exist_ok=True)
 
     with ResultsStore(out_dir) as store:
         store.register_study(study)
@@ -242,6 +252,7 @@ def run_study(
         recovered=recovered,
         done=tracker.done,
         failed=tracker.failed,
+        refused=tracker.refused,
     )
 
 
@@ -295,18 +306,20 @@ def execute_run_task(
     name: str,
     parameters: dict,
     scenario: dict,
-    bed_result: dict[str, Any],
+    bed_result: dict[str, Any] | None,
     runs_root: Path,
     progress_lines: bool = False,
 ) -> dict[str, Any]:
-    """Execute one run into ``runs_root/run_id``; a failure is returned, not raised (with
-    *progress_lines*, the pass's progress lines named ``run <id>``).
+    """Execute one run into ``runs_root/run_id`` on its bed (*bed_result* None: a run without
+    a bed); a failure is returned, not raised (with *progress_lines*, the pass's progress
+    lines named ``run <id>``).
 
     Returns a result mapping: ``status``, ``started``, ``finished`` (POSIX s), ``metrics``
-    (done) or ``error`` (failed).
+    (done) or ``error`` (failed), and ``refusal``: the :class:`~soilbin.errors.InputError` of
+    a run function that refused its input.
     """
     started = time.time()
-    if bed_result["status"] != "done":
+    if bed_result is not None and bed_result["status"] != "done":
         error = f"bed {bed_result['bed_id']} could not be prepared:\n{bed_result['error']}"
         return {"status": "failed", "started": started, "finished": started, "error": error}
     _announce_start(run_id, started)
@@ -314,7 +327,8 @@ def execute_run_task(
     partial.mkdir(exist_ok=True)
     try:
         with study_task(f"run {run_id}", progress_lines):
-            metrics = run_function(copy.deepcopy(scenario), Path(bed_result["bed_dir"]), partial)
+            bed_dir = None if bed_result is None else Path(bed_result["bed_dir"])
+            metrics = run_function(copy.deepcopy(scenario), bed_dir, partial)
         if not isinstance(metrics, dict):
             raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
         metrics = json.loads(json.dumps(metrics, default=_to_builtin))
@@ -330,13 +344,16 @@ def execute_run_task(
         (partial / "run.json").write_text(json.dumps(record, indent=2))
         (partial / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
         _replace_folder(partial, runs_root / run_id)
-    except Exception:
+    except Exception as exc:
         error = traceback.format_exc()
         (partial / "error.txt").write_text(error)  # the folder stays, for a retry to resume
         failed = runs_root / f"{run_id}.failed"
         failed.mkdir(exist_ok=True)
         (failed / "error.txt").write_text(error)
-        return {"status": "failed", "started": started, "finished": time.time(), "error": error}
+        result = {"status": "failed", "started": started, "finished": time.time(), "error": error}
+        if isinstance(exc, InputError):
+            result["refusal"] = exc
+        return result
     return {"status": "done", "started": started, "finished": finished, "metrics": metrics}
 
 
@@ -394,6 +411,7 @@ class _Tracker:
         self.already = already
         self.done = 0
         self.failed = 0
+        self.refused: dict[str, InputError] = {}
         self.running: set[str] = set()
         self.finished_ids: set[str] = set()
         self.listeners: list[Callable[[], None]] = []
@@ -413,6 +431,8 @@ class _Tracker:
             self.done += 1
         else:
             self.failed += 1
+        if "refusal" in result:
+            self.refused[run_id] = result["refusal"]
         self._notify()
 
     def bed_finished(self, bed_id: str, result: dict[str, Any]) -> None:
@@ -432,12 +452,13 @@ class _Work:
     runs_root: Path
     beds_root: Path
     run_function: RunFunction
-    prepare_bed_function: BedFunction
+    prepare_bed_function: BedFunction | None  # None in a study without beds
     tracker: _Tracker
     lines: bool = False  # workers write their tasks' progress lines
 
     def beds_needed(self) -> dict[str, dict]:
-        return {run.bed_id: self.study.beds[run.bed_id].parameters for run in self.runs}
+        return {run.bed_id: self.study.beds[run.bed_id].parameters
+                for run in self.runs if run.bed_id is not None}  # fmt: skip
 
 
 def _run_in_process(work: _Work) -> None:
@@ -455,7 +476,7 @@ def _run_in_process(work: _Work) -> None:
             run.name,
             run.parameters,
             run.scenario,
-            bed_results[run.bed_id],
+            bed_results.get(run.bed_id),
             work.runs_root,
             work.lines,
         )
@@ -493,7 +514,7 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
                 run.name,
                 run.parameters,
                 run.scenario,
-                bed_futures[run.bed_id],
+                bed_futures.get(run.bed_id),
                 work.runs_root,
                 work.lines,
                 key=f"run-{run.id}-{token}",

@@ -21,6 +21,10 @@ is read here: runs whose ``bed`` tables are identical (seed included) share one 
 In ``zip`` mode the non-seed axes are paired element by element and the seeds are still
 crossed with every pair.
 
+A study without beds (``bed_preparer`` None, given from Python) has runs whose run function
+gets no bed folder: the calibration's virtual tests, which fill their own containers, are such
+a study, made from a list of scenarios by :func:`scenario_study`.
+
 Each run has a stable id, a short hash of its full scenario, so that a study run again with
 the same file recognises the runs it already finished.
 """
@@ -32,7 +36,7 @@ import hashlib
 import itertools
 import json
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -81,7 +85,7 @@ class _StudyFile(BaseModel):
     axes: dict[str, list[Any]]
     mode: Literal["product", "zip"] = "product"
     runner: str = DEFAULT_RUNNER
-    bed_preparer: str = DEFAULT_BED_PREPARER
+    bed_preparer: str | None = DEFAULT_BED_PREPARER
     baseline: dict[str, Any] = {}
 
     @field_validator("axes")
@@ -122,15 +126,15 @@ class StudyRun:
         Axis key → value of this run (the seeds axis appears as ``bed.seed``).
     scenario : dict
         The base scenario with the axis values substituted.
-    bed_id : str
-        Id of the :class:`StudyBed` this run uses.
+    bed_id : str or None
+        Id of the :class:`StudyBed` this run uses; None in a study without beds.
     """
 
     id: str
     name: str
     parameters: dict[str, Any]
     scenario: dict[str, Any]
-    bed_id: str
+    bed_id: str | None
 
 
 @dataclass(frozen=True)
@@ -145,8 +149,10 @@ class Study:
         Axis key → list of values, in file order; the seeds axis as ``bed.seed``.
     mode : str
         ``"product"`` or ``"zip"``.
-    runner, bed_preparer : str
-        Dotted names (``package.module:function``) of the run and bed functions.
+    runner : str
+        Dotted name (``package.module:function``) of the run function.
+    bed_preparer : str or None
+        Dotted name of the bed function; None for a study without beds.
     baseline : dict
         Axis key → value of the setting that comparisons are made against (may be empty).
     runs : list of StudyRun
@@ -159,7 +165,7 @@ class Study:
     axes: dict[str, list[Any]]
     mode: str
     runner: str
-    bed_preparer: str
+    bed_preparer: str | None
     baseline: dict[str, Any]
     runs: list[StudyRun]
     beds: dict[str, StudyBed]
@@ -269,28 +275,19 @@ def expand_study(
     axes = _normalise_axes(spec.axes, base)
     baseline = _check_baseline(spec.baseline, axes)
     _check_identifier("runner", spec.runner)
-    _check_identifier("bed_preparer", spec.bed_preparer)
+    if spec.bed_preparer is not None:
+        _check_identifier("bed_preparer", spec.bed_preparer)
     labels = _axis_labels(list(axes))
     runs: list[StudyRun] = []
     beds: dict[str, StudyBed] = {}
+    with_beds = spec.bed_preparer is not None
     for parameters in _combinations(axes, spec.mode):
         scenario = copy.deepcopy(base)
         for key, value in parameters.items():
             path = key.split(".")
             parent_table(scenario, path, "axes", key)[path[-1]] = copy.deepcopy(value)
-        bed = scenario.get("bed", {})
-        bed_id = short_hash(bed)
-        beds.setdefault(bed_id, StudyBed(id=bed_id, parameters=copy.deepcopy(bed)))
         name = "_".join(f"{labels[k]}={_format_value(v)}" for k, v in parameters.items())
-        runs.append(
-            StudyRun(
-                id=short_hash(scenario),
-                name=name,
-                parameters=parameters,
-                scenario=scenario,
-                bed_id=bed_id,
-            )
-        )
+        runs.append(_study_run(name, parameters, scenario, beds if with_beds else None))
     return Study(
         name=spec.name or default_name,
         description=spec.description,
@@ -301,6 +298,80 @@ def expand_study(
         baseline=baseline,
         runs=runs,
         beds=beds,
+    )
+
+
+def scenario_study(
+    name: str,
+    scenarios: Sequence[tuple[str, dict[str, Any]]],
+    runner: str,
+    description: str = "",
+) -> Study:
+    """A study without axes or beds: one run per named scenario.
+
+    The runs keep their ids (the hash of the scenario), so the same scenario run again into
+    the same folder is recognised as done; a scenario given twice is one run (the first name).
+    The run function gets no bed folder (``bed_dir`` None).
+
+    Parameters
+    ----------
+    name : str
+        Study name.
+    scenarios : sequence of (str, dict)
+        Each run's name and scenario (tables of numbers, strings and booleans).
+    runner : str
+        Dotted name ``package.module:function`` of the run function.
+    description : str
+        Free text.
+
+    Returns
+    -------
+    Study
+
+    Examples
+    --------
+    >>> study = scenario_study("tests", [("a", {"x": 1.0}), ("b", {"x": 2.0}), ("c", {"x": 1.0})],
+    ...                        "json:dumps")
+    >>> [run.name for run in study.runs], study.beds, study.bed_preparer
+    (['a', 'b'], {}, None)
+    """
+    _check_identifier("runner", runner)
+    runs: dict[str, StudyRun] = {}
+    for run_name, scenario in scenarios:
+        try:
+            run = _study_run(run_name, {}, copy.deepcopy(scenario), None)
+        except (TypeError, ValueError):
+            raise InputError(
+                "scenarios", run_name, "tables of numbers, strings, booleans"
+            ) from None
+        runs.setdefault(run.id, run)
+    return Study(
+        name=name,
+        description=description,
+        axes={},
+        mode="product",
+        runner=runner,
+        bed_preparer=None,
+        baseline={},
+        runs=list(runs.values()),
+        beds={},
+    )
+
+
+def _study_run(
+    name: str,
+    parameters: dict[str, Any],
+    scenario: dict[str, Any],
+    beds: dict[str, StudyBed] | None,
+) -> StudyRun:
+    """The run of *scenario*; its bed is added to *beds* (None: a study without beds)."""
+    bed_id = None
+    if beds is not None:
+        bed = scenario.get("bed", {})
+        bed_id = short_hash(bed)
+        beds.setdefault(bed_id, StudyBed(id=bed_id, parameters=copy.deepcopy(bed)))
+    return StudyRun(
+        id=short_hash(scenario), name=name, parameters=parameters, scenario=scenario, bed_id=bed_id
     )
 
 

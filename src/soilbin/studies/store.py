@@ -3,12 +3,13 @@
 Tables
 ------
 ``runs``
-    One row per run: ``id``, ``name``, ``bed_id``, ``parameters`` (JSON), ``scenario`` (JSON),
-    one column per axis (named by the axis key, e.g. ``"tool.rake_angle_deg"``), ``status``
-    (``pending``, ``running``, ``done``, ``failed``), ``current`` (1 when the run belongs to
-    the study file last run into this folder), ``attempts``, ``started`` and ``finished``
-    (ISO 8601, UTC), ``duration_s`` (s), ``error`` (traceback text of a failed run) and
-    ``metrics`` (JSON, as the run function returned them).
+    One row per run: ``id``, ``name``, ``bed_id`` (null in a study without beds),
+    ``parameters`` (JSON), ``scenario`` (JSON), one column per axis (named by the axis key,
+    e.g. ``"tool.rake_angle_deg"``), ``status`` (``pending``, ``running``, ``done``,
+    ``failed``), ``current`` (1 when the run belongs to the study file last run into this
+    folder), ``attempts``, ``started`` and ``finished`` (ISO 8601, UTC), ``duration_s`` (s),
+    ``error`` (traceback text of a failed run) and ``metrics`` (JSON, as the run function
+    returned them).
 ``metrics``
     The numeric metrics in long form: ``run_id``, ``metric`` (nested keys joined by dots),
     ``value``.
@@ -43,7 +44,7 @@ create table if not exists study (key text primary key, value text not null);
 create table if not exists runs (
     id text primary key,
     name text not null,
-    bed_id text not null,
+    bed_id text,
     parameters text not null,
     scenario text not null,
     status text not null default 'pending',
