@@ -51,7 +51,7 @@ from soilbin.config import SoilConfig
 from soilbin.errors import InputError
 from soilbin.experiments.packing import PackingTestConfig
 from soilbin.experiments.repose import ReposeTestConfig, _Model, load_model_file
-from soilbin.io.runfolder import plain_json
+from soilbin.io.runfolder import plain_json, write_json, write_text_atomically
 
 RESPONSE = "bulk_density"
 
@@ -192,13 +192,6 @@ def _one_thread_env():
             os.environ["NUMBA_NUM_THREADS"] = before
 
 
-def _write_json(path: Path, document: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(plain_json(document), indent=2) + "\n")
-    os.replace(tmp, path)
-
-
 def _stored(path: Path, key: dict) -> dict | None:
     """The stored result at *path* when it was made with the parameters *key*."""
     if not path.is_file():
@@ -235,7 +228,7 @@ def run_cached_jobs(
             name, value, allowed = result["input_error"]
             raise InputError(name, value, f"{allowed} (virtual test {path.name})")
         results[k] = result
-        _write_json(path, {"key": key, "result": result})
+        write_json(path, {"key": key, "result": result})
 
     if workers <= 1 or len(todo) <= 1:
         for k, path, fn, test, soil, key in todo:
@@ -509,7 +502,7 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
         "workers": workers,
         "wall_time_s": time.perf_counter() - start,
     }
-    _write_json(out / "calibration.json", document)
+    write_json(out / "calibration.json", document)
     write_soil_file(out / "soil.toml", soil, f"calibrated by soilbin calibrate: {config.name}")
     write_calibration_report(document, surface, design, out)
     return plain_json(document)
@@ -542,11 +535,7 @@ def write_soil_file(path: Path, soil: SoilConfig, note: str) -> Path:
     from soilbin.config import dump_toml
 
     text = f"# {note}\n" + dump_toml({"bed": {"soil": soil.model_dump()}})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
+    return write_text_atomically(path, text)
 
 
 def write_calibration_report(document: dict, surface, design: pd.DataFrame, out: Path) -> Path:

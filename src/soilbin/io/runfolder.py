@@ -12,9 +12,9 @@ in ``runs/.shank_a.partial`` itself (locked while it runs), so that after any in
 error, Ctrl-C, a killed process, a power cut — the next ``run_folder(...,
 keep_partial_on_error=True)`` resumes in it (from the checkpoint the run left there).
 
-:func:`run_test_in_folder` runs a virtual test (repose, packing) into such a folder, and
+:func:`run_test_in_folder` runs a virtual test (repose, packing) into such a folder,
 :func:`plain_json` is the one way soilbin makes results strict JSON (NumPy scalars plain,
-non-finite numbers null).
+non-finite numbers null), and :func:`write_json` writes such a document atomically.
 """
 
 import json
@@ -311,6 +311,37 @@ def plain_json(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+    """Write *text* to *path* (its folder created) so that the file is either the old one or
+    the whole new one, never a partial write.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = write_text_atomically(pathlib.Path(tempfile.mkdtemp()) / "a" / "note.txt", "soil")
+    >>> path.read_text()
+    'soil'
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return path
+
+
+def write_json(path: str | os.PathLike, document: Any) -> Path:
+    """Write *document* as indented strict JSON (:func:`plain_json`), atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = write_json(pathlib.Path(tempfile.mkdtemp()) / "c.json", {"error": float("nan")})
+    >>> json.loads(path.read_text())
+    {'error': None}
+    """
+    return write_text_atomically(path, json.dumps(plain_json(document), indent=2) + "\n")
 
 
 def run_test_in_folder(
