@@ -8,6 +8,8 @@ writes a file and returns metrics computed from the scenario, so every expected 
 import json
 from pathlib import Path
 
+from soilbin.errors import InputError
+
 PREPARED_LOG = "prepared.log"
 CALLS_LOG = "calls.log"
 
@@ -33,11 +35,14 @@ def draft_force_of(scenario: dict) -> float:
 
 
 def run_scenario(scenario: dict, bed_dir: Path, run_dir: Path) -> dict:
-    """Check the bed is the run's own, write forces.csv and return metrics."""
+    """Check the bed is the run's own, write forces.csv and return metrics; a ``broken``
+    tool fails, a ``refused`` one refuses its input."""
     bed = json.loads((bed_dir / "bed_parameters.json").read_text())
     assert bed == scenario["bed"]
     if scenario["tool"]["kind"] == "broken":
         raise RuntimeError("share snapped")
+    if scenario["tool"]["kind"] == "refused":
+        raise InputError("tool.kind", "refused", "a tool the run knows")
     with (study_dir_of(run_dir) / CALLS_LOG).open("a") as log:
         log.write(f"{scenario['tool']['kind']} {scenario['tool']['depth']}\n")
     draft_force = draft_force_of(scenario)

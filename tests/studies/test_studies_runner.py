@@ -176,6 +176,16 @@ def test_the_local_dask_cluster_runs_the_study_on_two_workers(tmp_path):
     assert runs["started"].notna().all() and (runs["attempts"] == 1).all()
 
 
+def test_a_refusal_on_a_dask_worker_is_handed_back_with_its_fields(tmp_path):
+    study = make_study(kinds=("bioinspired", "refused"), depths=(0.1,), seeds=(1,))
+    outcome = run_study(
+        study, tmp_path, toy.run_scenario, toy.prepare_bed, workers=2, progress=False
+    )
+    assert (outcome.done, outcome.failed) == (1, 1)
+    (refusal,) = outcome.refused.values()
+    assert (refusal.field, refusal.value) == ("tool.kind", "refused")
+
+
 def test_bad_runner_and_execution_options_raise_input_error(tmp_path):
     study = make_study()
     with pytest.raises(InputError) as caught:
