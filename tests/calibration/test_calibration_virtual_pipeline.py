@@ -1,18 +1,20 @@
 import json
-import operator
+import sqlite3
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from soilbin.calibration.calibrate import (
-    CalibrationConfig,
-    load_calibration_config,
-    run_cached_jobs,
-)
+from soilbin.calibration import virtual_tests
+from soilbin.calibration.calibrate import CalibrationConfig, calibrate, load_calibration_config
+from soilbin.calibration.virtual_tests import run_virtual_tests, virtual_test
 from soilbin.cli import app, main
-from soilbin.errors import InputError
+from soilbin.config import SoilConfig
+from soilbin.errors import InputError, SoilbinError
+from soilbin.experiments.packing import PackingTestConfig
 from soilbin.experiments.repose import parse_model
+from soilbin.studies.spec import short_hash
+from soilbin.studies.store import ResultsStore
 
 TINY = """
 name = "tiny"
@@ -64,11 +66,11 @@ def calibrated(tmp_path_factory):
         app, ["calibrate", str(config), "--out", str(out), "--workers", "2"]
     )
     assert result.exit_code == 0, result.output
-    return config, out
+    return config, out, json.loads((out / "calibration.json").read_text())
 
 
 def test_pipeline_writes_design_json_and_report(calibrated):
-    _, out = calibrated
+    _, out, _ = calibrated
     design = pd.read_csv(out / "design.csv")
     assert len(design) == 9  # 4 corners, 4 faces, 1 centre
     assert design["bulk_density"].between(800.0, 1800.0).all()
@@ -102,32 +104,80 @@ def test_pipeline_writes_design_json_and_report(calibrated):
     assert "ANOVA" in html and "data:image/png;base64" in html and "confirmation" in html
 
 
+def _without_wall_times(document):
+    design = [{k: v for k, v in row.items() if k != "wall_time"}
+              for row in document["packing"]["design"]]  # fmt: skip
+    return {key: document[key] for key in ("friction", "targets", "path", "calibrated_soil")} | {
+        "packing": {**document["packing"], "design": design}
+    }
+
+
+def test_an_interrupted_calibration_resumes_without_rerunning_finished_tests(
+    calibrated, tmp_path, monkeypatch
+):
+    config, _, uninterrupted = calibrated
+    run_virtual_test = virtual_tests.run_virtual_test
+    ran = []
+
+    def interrupted_in_the_fifth_test(scenario, bed_dir, run_dir):
+        if len(ran) == 4:
+            raise KeyboardInterrupt  # Ctrl-C in the middle of the design
+        ran.append(short_hash(scenario))
+        return run_virtual_test(scenario, bed_dir, run_dir)
+
+    def recorded(scenario, bed_dir, run_dir):
+        ran.append(short_hash(scenario))
+        return run_virtual_test(scenario, bed_dir, run_dir)
+
+    monkeypatch.setattr(virtual_tests, "run_virtual_test", interrupted_in_the_fifth_test)
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(load_calibration_config(config), tmp_path, workers=1)
+    finished, ran[:] = list(ran), []
+    assert len(list((tmp_path / "tests" / "runs").glob(".partial-*"))) == 1
+    monkeypatch.setattr(virtual_tests, "run_virtual_test", recorded)
+    document = calibrate(load_calibration_config(config), tmp_path, workers=1)
+    assert not set(finished) & set(ran)  # the four finished tests were read back
+    assert document["runs"] == len(ran) == uninterrupted["runs"] - 4
+    assert len(document["virtual_tests"]) == uninterrupted["runs"]
+    # the same tests and numbers as the uninterrupted calibration on two Dask workers
+    assert _without_wall_times(document) == _without_wall_times(uninterrupted)
+
+
 def test_second_run_resumes_without_rerunning(calibrated):
-    config, out = calibrated
+    config, out, _ = calibrated
     again = CliRunner().invoke(app, ["calibrate", str(config), "--out", str(out), "--workers", "1"])
     assert again.exit_code == 0, again.output
     assert "0 virtual tests run" in again.stdout  # every test read back from the folder
-    point = out / "points" / "packing_001.json"
-    stored = json.loads(point.read_text())
-    stored["result"]["bulk_density"] += 100.0  # a re-run would overwrite this
-    point.write_text(json.dumps(stored))
+    with ResultsStore(out / "tests") as store:
+        runs = store.runs_frame(current_only=False)
+    point = runs[runs["name"] == "packing_001"].iloc[0]
+    stored = json.loads(point["metrics"])
+    stored["bulk_density"] += 100.0  # a re-run would overwrite this
+    with sqlite3.connect(out / "tests" / "study.sqlite") as con:
+        con.execute("update runs set metrics = ? where id = ?", (json.dumps(stored), point["id"]))
     result = CliRunner().invoke(
         app, ["calibrate", str(config), "--out", str(out), "--workers", "1"]
     )
     assert result.exit_code == 0, result.output
     design = pd.read_csv(out / "design.csv")
     assert design.loc[design["std_order"] == 1, "bulk_density"].item() == pytest.approx(
-        stored["result"]["bulk_density"]
+        stored["bulk_density"]
     )
 
 
-def test_cached_jobs_run_once_in_parallel(tmp_path):
-    jobs = [(tmp_path / f"j{k}.json", operator.or_, {"k": k}, {"soil": 1}) for k in range(3)]
-    results, ran = run_cached_jobs(jobs, workers=2)
-    assert ran == 3 and results[2] == {"k": 2, "soil": 1}
-    changed = [*jobs[:2], (jobs[2][0], operator.or_, {"k": 5}, {"soil": 1})]
-    results, ran = run_cached_jobs(changed, workers=1)
-    assert ran == 1 and results[2] == {"k": 5, "soil": 1}
+def _seed_of(scenario, bed_dir, run_dir):
+    return {"seed": scenario["test"]["seed"]}
+
+
+def test_virtual_tests_run_once_and_again_when_their_parameters_change(tmp_path, monkeypatch):
+    monkeypatch.setattr(virtual_tests, "run_virtual_test", _seed_of)
+    tests = [virtual_test(f"packing_{k}", PackingTestConfig(seed=k), SoilConfig())
+             for k in range(3)]  # fmt: skip
+    results, ran = run_virtual_tests(tests, tmp_path)
+    assert ran == 3 and results[2] == {"seed": 2}
+    changed = [*tests[:2], virtual_test("packing_2", PackingTestConfig(seed=5), SoilConfig())]
+    results, ran = run_virtual_tests(changed, tmp_path)
+    assert ran == 1 and results == [{"seed": 0}, {"seed": 1}, {"seed": 5}]
 
 
 @pytest.mark.parametrize(
@@ -166,10 +216,31 @@ def test_cli_refuses_bad_workers(tmp_path, capsys):
     assert "--workers" in capsys.readouterr().err
 
 
-def test_a_refused_virtual_test_raises_input_error_in_the_parent(tmp_path):
-    refusal = {"input_error": ["bed.fill_height", "0.9", "tall enough"]}
-    jobs = [(tmp_path / f"j{k}.json", operator.or_, refusal, {"k": k}) for k in range(2)]
+def _refused(scenario, bed_dir, run_dir):
+    raise InputError("bed.fill_height", 0.9, "tall enough")
+
+
+def test_a_refused_virtual_test_raises_input_error_in_the_parent(tmp_path, monkeypatch):
+    monkeypatch.setattr(virtual_tests, "run_virtual_test", _refused)
+    tests = [virtual_test(f"j{k}", PackingTestConfig(seed=k), SoilConfig()) for k in range(2)]
     with pytest.raises(InputError) as info:
-        run_cached_jobs(jobs, workers=2)
-    assert info.value.field == "bed.fill_height"
-    assert not (tmp_path / "j0.json").exists()  # nothing stored: it runs again next time
+        run_virtual_tests(tests, tmp_path)
+    assert info.value.field == "bed.fill_height" and "(virtual test j" in str(info.value)
+    run_id = short_hash(tests[0][1])
+    assert not (tmp_path / "tests" / "runs" / run_id).exists()  # not done: it runs again
+
+
+def _broken(scenario, bed_dir, run_dir):
+    raise RuntimeError("the container leaked")
+
+
+def test_a_failed_virtual_test_raises_naming_the_test_and_its_traceback(tmp_path, monkeypatch):
+    monkeypatch.setattr(virtual_tests, "run_virtual_test", _broken)
+    tests = [virtual_test("packing_001", PackingTestConfig(), SoilConfig())]
+    with pytest.raises(SoilbinError, match="virtual test packing_001 failed: RuntimeError: the "
+                       "container leaked") as info:  # fmt: skip
+        run_virtual_tests(tests, tmp_path)
+    run_id = short_hash(tests[0][1])
+    assert f"{run_id}.failed" in str(info.value)
+    assert "the container leaked" in (tmp_path / "tests" / "runs" / f"{run_id}.failed" /
+                                      "error.txt").read_text()  # fmt: skip

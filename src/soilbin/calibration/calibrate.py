@@ -14,31 +14,26 @@ Order, as in the paper:
 2. **Yield strength, cohesion and restitution from the bulk density.** A face-centred CCD
    (:func:`~soilbin.calibration.doe.face_centred_ccd`) of packing tests
    (:mod:`soilbin.experiments.packing`) over the configured factor ranges, run in parallel
-   (a :class:`~concurrent.futures.ProcessPoolExecutor` of spawned workers, each with
-   ``NUMBA_NUM_THREADS=1``); every run gets its own fill seed (``seed + std_order``) so the
-   centre replicates measure the packing scatter (the pure error). The quadratic response
-   surface is fitted and reduced hierarchically at ``reduce_alpha``
-   (:func:`~soilbin.calibration.rsm.fit_response_surface`), optimised to the measured bulk
-   density (:func:`~soilbin.calibration.rsm.optimize_to_target`, nearest the design centre),
-   and a confirmation packing test at the optimum gives the error.
+   (a local Dask cluster of the studies runner, one engine thread per worker); every run gets
+   its own fill seed (``seed + std_order``) so the centre replicates measure the packing
+   scatter (the pure error). The quadratic response surface is fitted and reduced
+   hierarchically at ``reduce_alpha`` (:func:`~soilbin.calibration.rsm.fit_response_surface`),
+   optimised to the measured bulk density (:func:`~soilbin.calibration.rsm.optimize_to_target`,
+   nearest the design centre), and a confirmation packing test at the optimum gives the error.
 
-Resume: every virtual test writes its own small JSON file in the output folder
-(``points/packing_<std_order>.json``, ``repose/<name>_<value>_<soil key>.json``,
-``confirmation/<soil key>.json``) holding the parameters it ran with; a later run with the same
-parameters reads it instead of running again. The outputs are ``design.csv``,
-``calibration.json``, ``soil.toml`` (the calibrated ``[bed.soil]``), ``report.html`` and
-``figures/``.
+Resume: the virtual tests are the runs of a study without beds in ``tests/`` of the output
+folder (:mod:`soilbin.calibration.virtual_tests`): the results store ``tests/study.sqlite``
+and one folder per test, ``tests/runs/<id>/``, whose id is the hash of the test's parameters
+and soil. A later calibration into the same folder reads a test already done there instead of
+running it again, and runs again a test left unfinished, so it follows the same path. The
+outputs are ``design.csv``, ``calibration.json``, ``soil.toml`` (the calibrated
+``[bed.soil]``), ``report.html`` and ``figures/``.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Literal
 
@@ -47,6 +42,7 @@ from pydantic import Field, field_validator, model_validator
 
 from soilbin.calibration.doe import face_centred_ccd
 from soilbin.calibration.rsm import fit_response_surface, optimize_to_target
+from soilbin.calibration.virtual_tests import done_virtual_tests, run_virtual_tests, virtual_test
 from soilbin.config import SoilConfig
 from soilbin.errors import InputError
 from soilbin.experiments.packing import PackingTestConfig
@@ -152,102 +148,6 @@ def _soil_with(soil: SoilConfig, update: dict, field: str = "soil") -> SoilConfi
         raise InputError(field, update, f"valid [soil] values ({exc.errors()[0]['msg']})") from None
 
 
-# --------------------------------------------------------------------------- workers
-def _refused(exc: InputError) -> dict:
-    """An :class:`InputError` as plain values (it does not survive pickling back from a
-    worker); :func:`run_cached_jobs` raises it again in the parent."""
-    return {"input_error": [exc.field, str(exc.value), exc.allowed]}
-
-
-def _packing_job(test: dict, soil: dict) -> dict:
-    from soilbin.experiments.packing import run_packing_test
-
-    try:
-        result = run_packing_test(PackingTestConfig(**test), SoilConfig(**soil), 1, False)
-    except InputError as exc:
-        return _refused(exc)
-    return result.to_dict()
-
-
-def _repose_job(test: dict, soil: dict) -> dict:
-    from soilbin.experiments.repose import run_lifting_cylinder
-
-    try:
-        _, result = run_lifting_cylinder(ReposeTestConfig(**test), SoilConfig(**soil), 1, False)
-    except InputError as exc:
-        return _refused(exc)
-    return result.to_dict()
-
-
-@contextmanager
-def _one_thread_env():
-    before = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop("NUMBA_NUM_THREADS", None)
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = before
-
-
-def _stored(path: Path, key: dict) -> dict | None:
-    """The stored result at *path* when it was made with the parameters *key*."""
-    if not path.is_file():
-        return None
-    try:
-        document = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None
-    return document["result"] if document.get("key") == plain_json(key) else None
-
-
-def run_cached_jobs(
-    jobs: Sequence[tuple[Path, Callable, dict, dict]], workers: int
-) -> tuple[list[dict], int]:
-    """Run ``(path, function, test, soil)`` jobs not already stored; return every result (in
-    order) and how many ran.
-
-    Each job's result is written to its *path* with its parameters as it completes, so an
-    interrupted calibration resumes from the finished ones. With ``workers > 1`` the jobs run
-    in spawned processes with ``NUMBA_NUM_THREADS=1``. A job that refuses its input (returns
-    ``{"input_error": [field, value, allowed]}``) raises that :class:`InputError` here.
-    """
-    results: list[dict | None] = []
-    todo = []
-    for k, (path, fn, test, soil) in enumerate(jobs):
-        key = {"test": test, "soil": soil}
-        stored = _stored(path, key)
-        results.append(stored)
-        if stored is None:
-            todo.append((k, path, fn, test, soil, key))
-
-    def finish(k, path, key, result, soil):
-        if "input_error" in result:
-            name, value, allowed = result["input_error"]
-            raise InputError(name, value, f"{allowed} (virtual test {path.name})")
-        results[k] = result
-        write_json(path, {"key": key, "result": result})
-
-    if workers <= 1 or len(todo) <= 1:
-        for k, path, fn, test, soil, key in todo:
-            finish(k, path, key, fn(test, soil), soil)
-    elif todo:
-        with (
-            _one_thread_env(),
-            ProcessPoolExecutor(
-                max_workers=min(workers, len(todo)), mp_context=get_context("spawn")
-            ) as pool,
-        ):
-            futures = {pool.submit(fn, test, soil): (k, path, key, soil)
-                       for k, path, fn, test, soil, key in todo}  # fmt: skip
-            for future in as_completed(futures):
-                k, path, key, soil = futures[future]
-                finish(k, path, key, future.result(), soil)
-    return results, len(todo)
-
-
 # --------------------------------------------------------------------------- friction
 def search_friction(
     config: ReposeCalibration, soil: SoilConfig, out_dir: Path, workers: int = 1
@@ -262,22 +162,18 @@ def search_friction(
         actually run now, not read back), ``method``.
     """
     name = config.search
-    test = config.test.model_dump()
 
-    def jobs_at(values):
-        jobs = []
-        for v in values:
-            trial = _soil_with(soil, {name: float(v)}, f"repose.{name}")
-            file = out_dir / "repose" / f"{name}_{v:.6g}_{_soil_key(trial)}.json"
-            jobs.append((file, _repose_job, test, trial.model_dump()))
-        return jobs
+    def tests_at(values):
+        return [virtual_test(f"repose_{name}={v:.6g}", config.test,
+                             _soil_with(soil, {name: float(v)}, f"repose.{name}"))
+                for v in values]  # fmt: skip
 
     evaluations: list[tuple[float, float]] = []
     runs = 0
 
     def evaluate(values):
         nonlocal runs
-        results, ran = run_cached_jobs(jobs_at(values), workers)
+        results, ran = run_virtual_tests(tests_at(values), out_dir, workers)
         runs += ran
         heights = [r["pile"]["pile_height"] for r in results]
         evaluations.extend(zip(map(float, values), heights, strict=True))
@@ -330,47 +226,30 @@ def run_packing_design(
     the measured ``bulk_density``, ``solid_fraction``, ``coordination_number``,
     ``mean_overlap_ratio``, ``settled`` and ``wall_time`` columns, and how many tests ran."""
     design = face_centred_ccd(dict(config.factors), center_points=config.center_points)
-    jobs = []
+    tests = []
     for _, row in design.iterrows():
         update = {name: float(row[name]) for name in config.factors}
         test = config.test.model_copy(update={"seed": config.test.seed + int(row["std_order"])})
-        jobs.append((out_dir / "points" / f"packing_{int(row['std_order']):03d}.json",
-                     _packing_job, test.model_dump(),
-                     _soil_with(soil, update, "packing.factors").model_dump()))  # fmt: skip
-    results, ran = run_cached_jobs(jobs, workers)
+        tests.append(virtual_test(f"packing_{int(row['std_order']):03d}", test,
+                                  _soil_with(soil, update, "packing.factors")))  # fmt: skip
+    results, ran = run_virtual_tests(tests, out_dir, workers)
     for column in ("bulk_density", "solid_fraction", "coordination_number",
                    "mean_overlap_ratio", "settled", "wall_time"):  # fmt: skip
         design[column] = [r[column] for r in results]
     return design, ran
 
 
-def _confirm(test: PackingTestConfig, soil: SoilConfig, out: Path, label: str) -> tuple[dict, int]:
-    """One packing test of *soil* (cached under *label*)."""
-    (result,), ran = run_cached_jobs(
-        [(out / "confirmation" / f"{label}.json", _packing_job, test.model_dump(),
-          soil.model_dump())], 1,
-    )  # fmt: skip
+def _confirm(test: PackingTestConfig, soil: SoilConfig, out: Path) -> tuple[dict, int]:
+    """The confirmation packing test of *soil*."""
+    (result,), ran = run_virtual_tests([virtual_test("confirmation", test, soil)], out)
     return result, ran
 
 
-def _pile(
-    config: ReposeCalibration, soil: SoilConfig, out: Path, workers: int
-) -> tuple[float, int]:
-    """The pile height of *soil* as it is (a cached lifting-cylinder test), m."""
-    value = float(getattr(soil, config.search))
-    (result,), ran = run_cached_jobs(
-        [(out / "repose" / f"{config.search}_{value:.6g}_{_soil_key(soil)}.json",
-          _repose_job, config.test.model_dump(), soil.model_dump())], workers,
-    )  # fmt: skip
+def _pile(config: ReposeCalibration, soil: SoilConfig, out: Path) -> tuple[float, int]:
+    """The pile height of *soil* as it is (one lifting-cylinder test), m."""
+    name = f"repose_{config.search}={getattr(soil, config.search):.6g}"
+    (result,), ran = run_virtual_tests([virtual_test(name, config.test, soil)], out)
     return float(result["pile"]["pile_height"]), ran
-
-
-def _soil_key(soil: SoilConfig) -> str:
-    """A short stable key of a soil's values (for cache file names)."""
-    import hashlib
-
-    text = json.dumps(plain_json(soil.model_dump()), sort_keys=True)
-    return hashlib.sha1(text.encode()).hexdigest()[:10]
 
 
 def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | None = None) -> dict:
@@ -442,7 +321,7 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
         for attempt in range(config.max_iterations):
             optimum = optimize_to_target(surface, on_surface)
             soil = _soil_with(soil, optimum["factors"])
-            confirmed, ran = _confirm(confirm_test, soil, out, f"{_soil_key(soil)}")
+            confirmed, ran = _confirm(confirm_test, soil, out)
             runs += ran
             miss = confirmed["bulk_density"] - target
             path.append({"round": round_, "step": "density", "attempt": attempt,
@@ -453,7 +332,7 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
             on_surface -= miss  # the surface's level is off by the miss: aim that much off
         if config.repose is None:
             break
-        pile_height, ran = _pile(config.repose, soil, out, workers)
+        pile_height, ran = _pile(config.repose, soil, out)
         runs += ran
         path.append({"round": round_, "step": "pile check", "pile_height": pile_height})
         density_ok = abs(confirmed["bulk_density"] - target) <= tolerance
@@ -497,7 +376,7 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
         "target_met": all(t["target_met"] for t in targets.values()),
         "path": path,
         "calibrated_soil": soil.model_dump(),
-        "virtual_tests": _virtual_tests(out),
+        "virtual_tests": done_virtual_tests(out),
         "runs": runs,
         "workers": workers,
         "wall_time_s": time.perf_counter() - start,
@@ -506,19 +385,6 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
     write_soil_file(out / "soil.toml", soil, f"calibrated by soilbin calibrate: {config.name}")
     write_calibration_report(document, surface, design, out)
     return plain_json(document)
-
-
-def _virtual_tests(out: Path) -> list[dict]:
-    """Every virtual test stored in *out*: its file, kind and wall time (s)."""
-    tests = []
-    for file in sorted(out.glob("*/*.json")):
-        try:
-            result = json.loads(file.read_text())["result"]
-        except (json.JSONDecodeError, KeyError):
-            continue
-        wall = result.get("wall_time", result.get("wall_time_s"))
-        tests.append({"file": str(file.relative_to(out)), "wall_time_s": wall})
-    return tests
 
 
 def write_soil_file(path: Path, soil: SoilConfig, note: str) -> Path:
