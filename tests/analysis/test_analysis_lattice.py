@@ -92,3 +92,34 @@ def test_threshold_selection_matches_measured_profile_and_sensitivity():
     assert automatic.boundary.area == pytest.approx(sharp.boundary.area)
     with pytest.raises(InputError):
         find_furrow_boundary(hm, -1.0)
+
+
+@pytest.mark.parametrize("shape", ["V", "U"])
+def test_furrow_area_of_a_known_furrow_carved_in_a_particle_cloud(shape):
+    """A furrow of known cross-section (a V or a half-ellipse, 280 mm wide and 120 mm deep)
+    loosened by removing 20 % of the particles inside it, in a cloud of the demo's number
+    density (12 mm particles, ~95 per 14.4 mm cell of the 0.6 m zone): the heat-map boundary
+    (Otsu threshold on the count change) recovers the area within 6 % and the depth within a
+    cell (benchmarks/RESULTS.md, "Furrow area against a known furrow": the same on a real
+    bed)."""
+    from soilbin.analysis.lattice import compute_heat_maps
+
+    zone = AnalysisZone(0.0, 0.6, -0.2, 0.2, -0.15, 0.0)
+    half, depth = 0.14, 0.12
+
+    def true_depth(y):
+        if shape == "V":
+            return np.clip(depth * (1 - np.abs(y) / half), 0.0, None)
+        return depth * np.sqrt(np.clip(1 - (y / half) ** 2, 0.0, 1.0))
+
+    rng = np.random.default_rng(1)
+    n = int(763e3 * zone.length * 0.4 * 0.15)
+    before = rng.uniform((0.0, -0.2, -0.15), (0.6, 0.2, 0.0), (n, 3))
+    loosened = (-before[:, 2] < true_depth(before[:, 1])) & (rng.random(n) < 0.2)
+    pair = compute_heat_maps(before, before[~loosened], zone, 0.006)
+    boundary = measure_furrow_cross_section(pair.after, background=pair.before).boundary
+    widths = np.diff(pair.after.y_edges)
+    exact = true_depth(pair.after.y_centres)
+    assert boundary.area == pytest.approx(float(np.sum(exact * widths)), rel=0.06)
+    rms = np.sqrt(np.mean((np.nan_to_num(boundary.depth) - exact) ** 2))
+    assert rms < 2.4 * 0.006  # below one cell
