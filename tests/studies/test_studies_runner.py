@@ -176,6 +176,24 @@ def test_the_local_dask_cluster_runs_the_study_on_two_workers(tmp_path):
     assert runs["started"].notna().all() and (runs["attempts"] == 1).all()
 
 
+def test_on_one_worker_a_run_with_a_checkpoint_to_resume_goes_first(tmp_path):
+    """A resumed study finishes the pass an interruption left half done before it starts the
+    others (then in the study's order), rather than at the scheduler's whim."""
+    study = make_study(kinds=("bioinspired",), depths=(0.1, 0.2, 0.3), seeds=(1,))
+    interrupted = study.runs[2]
+    (tmp_path / "runs" / f".partial-{interrupted.id}").mkdir(parents=True)
+    (tmp_path / "runs" / f".partial-{interrupted.id}" / "checkpoint.h5").touch()
+    outcome = run_study(
+        study, tmp_path, toy.run_scenario, toy.prepare_bed, workers=1, progress=False
+    )
+    assert outcome.done == 3
+    assert toy.log_lines(tmp_path, toy.CALLS_LOG) == [
+        "bioinspired 0.3",
+        "bioinspired 0.1",
+        "bioinspired 0.2",
+    ]
+
+
 def test_a_refusal_on_a_dask_worker_is_handed_back_with_its_fields(tmp_path):
     study = make_study(kinds=("bioinspired", "refused"), depths=(0.1,), seeds=(1,))
     outcome = run_study(

@@ -13,8 +13,9 @@ folder under its final name is always complete. Running the same study into the 
 again skips the done runs, recovers runs whose folder is complete but whose result the store
 missed (the study was killed between the two), and runs the rest again, including those left
 ``running`` or ``failed`` by an earlier invocation — an interrupted bed preparation or pass
-continues from the checkpoint it left in its ``.partial-<id>`` folder, so the study ends as an
-uninterrupted one would. A run whose function refuses its input (raises
+continues from the checkpoint it left in its ``.partial-<id>`` folder (on a Dask cluster such
+beds and runs go first), so the study ends as an uninterrupted one would. A run whose function
+refuses its input (raises
 :class:`~soilbin.errors.InputError`) fails like any other and is also handed back to the
 caller, in :attr:`StudyOutcome.refused`.
 
@@ -493,7 +494,8 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
         client.subscribe_topic(_STARTED_TOPIC, lambda event: started.put(event[1]))
         pending = {}
         bed_futures = {}
-        for bed_id, parameters in work.beds_needed().items():
+        beds = work.beds_needed()
+        for k, (bed_id, parameters) in enumerate(beds.items()):
             future = client.submit(
                 prepare_bed_task,
                 work.prepare_bed_function,
@@ -503,10 +505,11 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
                 work.lines,
                 key=f"bed-{bed_id}-{token}",
                 pure=False,
+                priority=_priority(work.beds_root, bed_id, k, len(beds)),
             )
             bed_futures[bed_id] = future
             pending[future] = ("bed", bed_id)
-        for run in work.runs:
+        for k, run in enumerate(work.runs):
             future = client.submit(
                 execute_run_task,
                 work.run_function,
@@ -519,6 +522,7 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
                 work.lines,
                 key=f"run-{run.id}-{token}",
                 pure=False,
+                priority=_priority(work.runs_root, run.id, k, len(work.runs)),
             )
             pending[future] = ("run", run.id)
         while pending:
@@ -535,6 +539,25 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
             if not finished:
                 time.sleep(_POLL_S)
         client.unsubscribe_topic(_STARTED_TOPIC)
+
+
+def _priority(root: Path, item_id: str, order: int, count: int) -> int:
+    """Dask priority (higher first) of the *order*-th of *count* beds or runs: one that an
+    interrupted attempt left a checkpoint for (in ``root/.partial-<id>``) comes before every
+    one that starts afresh, so a resumed study finishes its half-done work first instead of
+    spreading it further; otherwise the study's order.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> (root / ".partial-b" / ".run.partial").mkdir(parents=True)
+    >>> (root / ".partial-b" / ".run.partial" / "checkpoint.h5").touch()
+    >>> [_priority(root, i, k, 3) for k, i in enumerate("abc")]
+    [3, 5, 1]
+    """
+    resumes = any((root / f".partial-{item_id}").rglob("checkpoint.h5"))
+    return count * int(resumes) + count - order
 
 
 def _drain_started(started: queue.Queue, tracker: _Tracker) -> None:
