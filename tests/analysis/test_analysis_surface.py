@@ -106,6 +106,29 @@ def test_one_perched_particle_does_not_move_the_dem_profile_but_a_ridge_does():
     assert measure_surface_profile(y, z_ridge).furrow_width > 0.3 + 0.17
 
 
+def test_the_dem_profile_bins_tile_the_zone_so_a_flat_bed_stays_flat_at_the_walls():
+    # the paper's bin: 0.8 m wide, 8 mm particles, bins of 2.4 radii = 9.6 mm (83.3 of them);
+    # the wall layer's centres sit one radius in, and deeper down a few particles are pressed
+    # 1.5 mm into each wall, as settled HSCM contacts are
+    radius, walls = 0.004, (-0.4, 0.4)
+    x, y = np.meshgrid(
+        np.arange(radius, 0.2, 2 * radius), np.arange(-0.4 + radius, 0.4, 2 * radius)
+    )
+    layers = [
+        np.c_[x.ravel(), y.ravel(), np.full(x.size, -radius - 2 * radius * k)] for k in range(4)
+    ]
+    pressed = [[xi, side * (0.4 - radius + 0.0015), -0.05] for xi in x[0, ::5] for side in (-1, 1)]
+    positions = np.vstack([*layers, pressed])
+    y, z = extract_surface_profile(
+        positions, np.full(len(positions), radius), bin_width=2.4 * radius, y_range=walls,
+        x_range=(0.0, 0.2),
+    )  # fmt: skip
+    assert y[0] - (y[1] - y[0]) / 2 == pytest.approx(walls[0])
+    assert y[-1] + (y[-1] - y[-2]) / 2 == pytest.approx(walls[1])
+    assert np.abs(z).max() < 1e-9
+    assert measure_surface_profile(y, z, tolerance=radius).furrow_width == 0.0
+
+
 def _profiler_file(path, surface):
     y = pin_positions()
     boundary = np.round(np.interp(y, [-0.5, -0.27, 0.0, 0.27, 0.5], [0, 0, -0.25, 0, 0]), 6)

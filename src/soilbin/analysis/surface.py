@@ -89,8 +89,11 @@ def extract_surface_profile(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Top-surface height per lateral bin, robust to single perched particles.
 
-    The plan is cut into square cells ``bin_width`` wide in x and y (e.g. one particle
-    diameter), starting at ``x_range[0]`` (or the smallest x) and ``y_range[0]``. Each cell's
+    The plan is cut into cells about ``bin_width`` wide in x and y (e.g. one particle
+    diameter), starting at ``x_range[0]`` (or the smallest x) and ``y_range[0]``. The y bins
+    tile ``y_range`` exactly: their number is ``y_range``'s span over ``bin_width``, rounded,
+    and their width that span over their number, so no bin hangs over a side wall (a bin
+    cut short by the wall would hold only the few particles pressed against it). Each cell's
     height is the highest particle top (z + r) among the particles whose centre lies in it; the
     surface height of a y bin is the **median over its non-empty x cells**. A particle perched
     on the surface raises one cell, which moves the median by at most one rank of the cells'
@@ -102,7 +105,7 @@ def extract_surface_profile(
     ----------
     positions : (N, 3) array, m.
     radii : (N,) array, m.
-    bin_width : float, m — width of the y bins and the x cells.
+    bin_width : float, m — width of the x cells and, rounded to tile ``y_range``, of the y bins.
     y_range : (y_min, y_max), m.
     x_range : (x_min, x_max), optional, m — only particles in this stretch along travel.
 
@@ -135,13 +138,14 @@ def extract_surface_profile(
             raise InputError("x_range", x_range, "(x_min, x_max) with x_min < x_max")
         keep = (p[:, 0] >= x_range[0]) & (p[:, 0] < x_range[1])
         p, r = p[keep], r[keep]
-    count = int(np.ceil((y_max - y_min) / bin_width - 1e-9))
-    centres = y_min + bin_width * (np.arange(count) + 0.5)
+    count = max(1, round((y_max - y_min) / bin_width))
+    y_step = (y_max - y_min) / count
+    centres = y_min + y_step * (np.arange(count) + 0.5)
     if len(p) == 0:
         return centres, np.full(count, np.nan)
     x_min = float(x_range[0]) if x_range is not None else float(p[:, 0].min())
     column = np.floor((p[:, 0] - x_min) / bin_width).astype(int)
-    index = np.floor((p[:, 1] - y_min) / bin_width).astype(int)
+    index = np.floor((p[:, 1] - y_min) / y_step).astype(int)
     inside = (index >= 0) & (index < count)
     top = np.full((int(column.max()) + 1, count), -np.inf)
     np.maximum.at(top, (column[inside], index[inside]), p[inside, 2] + r[inside])
