@@ -8,6 +8,8 @@ from shapely.geometry import box
 
 from soilbin.errors import InputError
 from soilbin.geometry import (
+    PAPER_SHARE,
+    Share,
     build_bioinspired_shank,
     build_conventional_shank,
     build_share,
@@ -20,7 +22,7 @@ L3, L4, T, L2, L1, H = 0.165, 0.040, 0.010, 0.080, 0.025, 0.35
 
 
 def test_box_share_volume_and_area_match_closed_form():
-    share = build_share(35.0, share_length=L3, share_width=L4, share_thickness=T)
+    share = build_share(35.0, share=Share(length=L3, width=L4, thickness=T))
     nose = T / math.cos(math.radians(35.0))
     assert share.is_watertight
     assert share.volume == pytest.approx(L3 * T * L4, rel=1e-6)
@@ -105,8 +107,7 @@ def test_profile_dict_drives_the_bioinspired_band():
         ({"rake_angle_deg": 0.0}, "rake_angle_deg"),
         ({"rake_angle_deg": 90.0}, "rake_angle_deg"),
         ({"rake_angle_deg": -10.0}, "rake_angle_deg"),
-        ({"share_length": -0.1}, "share_length"),
-        ({"share_width": 0.0}, "share_width"),
+        ({"share": {"length": 0.165}}, "share"),
         ({"shank_width": -0.025}, "shank_width"),
         ({"shank_chord": float("nan")}, "shank_chord"),
         ({"shank_length": 0.05}, "shank_length"),
@@ -144,3 +145,38 @@ def test_crossed_profile_edges_are_refused():
     }
     with pytest.raises(InputError, match="front"):
         build_bioinspired_shank(35.0, crossed)
+
+
+def test_default_share_is_the_papers():
+    assert Share() == PAPER_SHARE == Share(length=L3, width=L4, thickness=T)
+    assert build_share().volume == pytest.approx(L3 * L4 * T, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"length": -0.1}, "share.length"),
+        ({"width": 0.0}, "share.width"),
+        ({"thickness": float("nan")}, "share.thickness"),
+        ({"thickness": "10 mm"}, "share.thickness"),
+    ],
+)
+def test_share_bad_dimensions_name_the_field(kwargs, field):
+    with pytest.raises(InputError) as err:
+        Share(**kwargs)
+    assert err.value.field == field
+
+
+@pytest.mark.parametrize("builder", [build_conventional_shank, build_bioinspired_shank])
+def test_other_share_changes_the_volume_by_the_closed_form(builder):
+    # the share is a plate L3 · L4 · t; the shank overlaps it only over the shank's width, so
+    # a wider share (same length and thickness) adds exactly L3 · t · (L4' − L4), and the mesh
+    # is as wide as the new share
+    wide = Share(width=0.060)
+    grown = builder(35.0, share=wide).volume - builder(35.0).volume
+    assert grown == pytest.approx(L3 * T * (0.060 - L4), rel=1e-6)
+    assert build_share(35.0, share=Share(0.2, 0.05, 0.012)).volume == pytest.approx(
+        0.2 * 0.05 * 0.012, rel=1e-6
+    )
+    lo, hi = builder(35.0, share=wide).bounds
+    assert (lo[1], hi[1]) == pytest.approx((-0.030, 0.030))

@@ -6,6 +6,8 @@ tool's centre plane), z up, with a built tool's share tip at the origin.
 
 from soilbin.geometry.meshes import describe_tool_mesh, load_tool_mesh, save_tool_mesh
 from soilbin.geometry.shanks import (
+    PAPER_SHARE,
+    Share,
     build_bioinspired_shank,
     build_conventional_shank,
     build_share,
@@ -20,6 +22,8 @@ _LAZY = {  # these pull in scikit-image or matplotlib, so load them only when as
 }
 
 __all__ = [
+    "PAPER_SHARE",
+    "Share",
     "build_bioinspired_shank",
     "build_conventional_shank",
     "build_share",

@@ -14,6 +14,7 @@ from matplotlib.patches import Arc
 from matplotlib.patches import Polygon as PolygonPatch
 
 from soilbin.geometry.shanks import (
+    PAPER_SHARE,
     bioinspired_side_view,
     conventional_side_view,
     default_claw_arcs,
@@ -161,7 +162,7 @@ def plot_shank_side_profiles(
     _draw_tool(ax_bio, claw_band, claw_share, "(a) bioinspired shank")
     _draw_tool(ax_conv, plate, share, "(b) conventional straight chisel shank")
     for ax in (ax_bio, ax_conv):
-        _annotate_share(ax, rake_angle_deg, 0.165)
+        _annotate_share(ax, rake_angle_deg, PAPER_SHARE.length)
     ax_bio.set_ylabel("z, up from the share tip [mm]")
 
     x0, _, x1, z1 = (v * 1e3 for v in plate.bounds)

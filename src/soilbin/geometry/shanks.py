@@ -9,8 +9,8 @@ follows (side view in the x–z plane, x the travel direction, z up, y lateral, 
 symbol    keyword             meaning here
 ========  ==================  ===========================================================
 α         ``rake_angle_deg``  angle of the share's top (soil-engaging) face to the horizontal
-L3        ``share_length``    length of the share along its top face, from the nose back
-L4        ``share_width``     lateral (y) width of the share
+L3        ``Share.length``    length of the share along its top face, from the nose back
+L4        ``Share.width``     lateral (y) width of the share
 L1        ``shank_width``     lateral (y) width of the shank plate (both tools)
 L2        ``shank_chord``     fore–aft (x) chord of the conventional shank; for the claw
                               shank, the chord of its straight upper part (``top_chord``)
@@ -19,11 +19,13 @@ R1        ``front_radius``    built-in claw curve: radius of the front (inner, s
 R2        ``back_radius``     built-in claw curve: radius of the back (outer, dorsal) edge's arc
 ========  ==================  ===========================================================
 
-Not in the figure, and so keyword arguments with stated defaults: the share's plate thickness
-``share_thickness`` (10 mm, measured normal to its faces), the height of the tool's top above
-the tip ``shank_length`` (0.35 m, the paper's claw shank length) and, for the built-in claw
-curve, the angle of its front edge to the horizontal at the tip ``tip_angle_deg`` (35°, so that
-at the paper's rake angle the claw's front edge continues the share's face).
+The share's three dimensions travel together as a :class:`Share` (keyword ``share``, the
+paper's by default). Not in the figure, and so with stated defaults: the share's plate
+thickness ``Share.thickness`` (10 mm, measured normal to its faces), the height of the tool's
+top above the tip ``shank_length`` (0.35 m, the paper's claw shank length) and, for the
+built-in claw curve, the angle of its front edge to the horizontal at the tip
+``tip_angle_deg`` (35°, so that at the paper's rake angle the claw's front edge continues the
+share's face).
 
 **Share** (both tools): a plate of thickness t whose side view is the parallelogram tip
 (0, 0) – nose (0, h) – top back (−L3 cos α, h + L3 sin α) – bottom back (−L3 cos α, L3 sin α),
@@ -55,6 +57,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -82,27 +85,66 @@ def _require_angle(field: str, value: float) -> float:
     return float(value)
 
 
-def _require_widths(shank_width: float, share_width: float) -> tuple[float, float]:
-    return (_require_positive("shank_width", shank_width),
-            _require_positive("share_width", share_width))  # fmt: skip
+@dataclass(frozen=True)
+class Share:
+    """The cutting share's dimensions, SI units (the paper's Figure 4 L3 and L4 by default).
+
+    Parameters
+    ----------
+    length : float
+        Length L3 along the share's top face, from the nose back [m]; the paper's 0.165 m.
+    width : float
+        Lateral (y) width L4 [m]; the paper's 0.040 m.
+    thickness : float
+        Plate thickness normal to the faces [m]; 0.010 m (not in the paper).
+
+    Raises
+    ------
+    soilbin.errors.InputError
+        A dimension that is not a positive number, named ``share.length``, ``share.width`` or
+        ``share.thickness``.
+
+    Examples
+    --------
+    >>> Share()
+    Share(length=0.165, width=0.04, thickness=0.01)
+    >>> round(float(build_share(share=Share(width=0.05)).volume), 8)  # L3 · L4 · t [m³]
+    8.25e-05
+    >>> Share(thickness=0.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: share.thickness = 0.0 is not allowed: must be a positive number ...
+    """
+
+    length: float = 0.165
+    width: float = 0.040
+    thickness: float = 0.010
+
+    def __post_init__(self) -> None:
+        for name in ("length", "width", "thickness"):
+            value = _require_positive(f"share.{name}", getattr(self, name))
+            object.__setattr__(self, name, value)
 
 
-def share_side_view(
-    rake_angle_deg: float = 35.0,
-    *,
-    share_length: float = 0.165,
-    share_thickness: float = 0.010,
-) -> Polygon:
+PAPER_SHARE = Share()
+"""The paper's share: L3 = 165 mm, L4 = 40 mm, 10 mm thick; every builder's default."""
+
+
+def _require_share(share: Share) -> Share:
+    if not isinstance(share, Share):
+        raise InputError("share", share, "a soilbin.geometry.Share")
+    return share
+
+
+def share_side_view(rake_angle_deg: float = 35.0, *, share: Share = PAPER_SHARE) -> Polygon:
     """Side view (x–z, metres) of the cutting share, tip at the origin.
 
     Parameters
     ----------
     rake_angle_deg : float
         Angle α of the share's faces to the horizontal [deg], in (0, 90).
-    share_length : float
-        Length L3 along the top face [m].
-    share_thickness : float
-        Plate thickness normal to the faces [m].
+    share : Share
+        Its length L3 and plate thickness [m] (the width plays no part in the side view).
 
     Returns
     -------
@@ -115,27 +157,20 @@ def share_side_view(
     0.00165
     """
     alpha = np.radians(_require_angle("rake_angle_deg", rake_angle_deg))
-    length = _require_positive("share_length", share_length)
-    thickness = _require_positive("share_thickness", share_thickness)
-    nose = thickness / np.cos(alpha)
-    back_x, back_z = -length * np.cos(alpha), length * np.sin(alpha)
+    share = _require_share(share)
+    nose = share.thickness / np.cos(alpha)
+    back_x, back_z = -share.length * np.cos(alpha), share.length * np.sin(alpha)
     return Polygon([(0.0, 0.0), (back_x, back_z), (back_x, back_z + nose), (0.0, nose)])
 
 
-def build_share(
-    rake_angle_deg: float = 35.0,
-    *,
-    share_length: float = 0.165,
-    share_width: float = 0.040,
-    share_thickness: float = 0.010,
-) -> trimesh.Trimesh:
+def build_share(rake_angle_deg: float = 35.0, *, share: Share = PAPER_SHARE) -> trimesh.Trimesh:
     """The cutting share alone as a watertight mesh (see the module docstring for the shape).
 
     Parameters
     ----------
     rake_angle_deg : float
         Rake angle α [deg], in (0, 90).
-    share_length, share_width, share_thickness : float
+    share : Share
         L3, L4 and the plate thickness [m].
 
     Returns
@@ -148,11 +183,8 @@ def build_share(
     >>> round(float(build_share().volume), 7)
     6.6e-05
     """
-    width = _require_positive("share_width", share_width)
-    side = share_side_view(
-        rake_angle_deg, share_length=share_length, share_thickness=share_thickness
-    )
-    return extrude_side_profiles([(side, width)])
+    side = share_side_view(rake_angle_deg, share=share)
+    return extrude_side_profiles([(side, share.width)])
 
 
 def conventional_side_view(
@@ -160,8 +192,7 @@ def conventional_side_view(
     *,
     shank_length: float = 0.35,
     shank_chord: float = 0.080,
-    share_length: float = 0.165,
-    share_thickness: float = 0.010,
+    share: Share = PAPER_SHARE,
 ) -> tuple[Polygon, Polygon]:
     """Side views (x–z, metres) of the conventional shank plate and its share.
 
@@ -173,8 +204,8 @@ def conventional_side_view(
         Height of the shank's top above the tip [m].
     shank_chord : float
         Fore–aft chord L2 of the straight shank [m].
-    share_length, share_thickness : float
-        L3 and the share's plate thickness [m].
+    share : Share
+        The share; its length L3 and thickness shape the side view [m].
 
     Returns
     -------
@@ -187,19 +218,17 @@ def conventional_side_view(
     >>> round(shank.bounds[2], 4)  # the shank's front edge, −L3 cos α
     -0.1352
     """
-    share = share_side_view(
-        rake_angle_deg, share_length=share_length, share_thickness=share_thickness
-    )
+    side = share_side_view(rake_angle_deg, share=share)
     height = _require_positive("shank_length", shank_length)
     chord = _require_positive("shank_chord", shank_chord)
     alpha = np.radians(rake_angle_deg)
-    front_x, foot_z = share.bounds[0], share_length * np.sin(alpha)
-    if height <= share.bounds[3]:
+    front_x, foot_z = side.bounds[0], share.length * np.sin(alpha)
+    if height <= side.bounds[3]:
         raise InputError(
-            "shank_length", shank_length, f"above the share's top ({share.bounds[3]:.4f} m)"
+            "shank_length", shank_length, f"above the share's top ({side.bounds[3]:.4f} m)"
         )
     plate = box(front_x - chord, foot_z, front_x, height)
-    reach = 10.0 * (height + chord + share_length)
+    reach = 10.0 * (height + chord + share.length)
     ceiling = reach * (1.0 + np.tan(alpha))
     above_share_bottom = Polygon(
         [
@@ -210,7 +239,7 @@ def conventional_side_view(
         ]
     )
     plate = plate.intersection(above_share_bottom)
-    return _largest_polygon(plate), share
+    return _largest_polygon(plate), side
 
 
 def _largest_polygon(geometry) -> Polygon:
@@ -227,9 +256,7 @@ def build_conventional_shank(
     shank_length: float = 0.35,
     shank_width: float = 0.025,
     shank_chord: float = 0.080,
-    share_length: float = 0.165,
-    share_width: float = 0.040,
-    share_thickness: float = 0.010,
+    share: Share = PAPER_SHARE,
 ) -> trimesh.Trimesh:
     """The conventional straight chisel shank with its share, as one watertight mesh.
 
@@ -243,8 +270,8 @@ def build_conventional_shank(
         Lateral width L1 of the shank plate [m].
     shank_chord : float
         Fore–aft chord L2 of the shank plate [m].
-    share_length, share_width, share_thickness : float
-        L3, L4 and the plate thickness of the share [m].
+    share : Share
+        L3, L4 and the plate thickness of the share [m]; the paper's by default.
 
     Returns
     -------
@@ -257,15 +284,11 @@ def build_conventional_shank(
     >>> bool(mesh.is_watertight), [round(float(v), 3) for v in mesh.bounds[1]]
     (True, [0.0, 0.02, 0.35])
     """
-    width, share_w = _require_widths(shank_width, share_width)
-    plate, share = conventional_side_view(
-        rake_angle_deg,
-        shank_length=shank_length,
-        shank_chord=shank_chord,
-        share_length=share_length,
-        share_thickness=share_thickness,
+    width = _require_positive("shank_width", shank_width)
+    plate, side = conventional_side_view(
+        rake_angle_deg, shank_length=shank_length, shank_chord=shank_chord, share=share
     )
-    return extrude_side_profiles([(plate, width), (share, share_w)])
+    return extrude_side_profiles([(plate, width), (side, share.width)])
 
 
 def default_claw_arcs(
@@ -479,8 +502,7 @@ def bioinspired_side_view(
     front_radius: float = 0.145,
     back_radius: float = 0.230,
     tip_angle_deg: float = 35.0,
-    share_length: float = 0.165,
-    share_thickness: float = 0.010,
+    share: Share = PAPER_SHARE,
 ) -> tuple[Polygon, Polygon]:
     """Side views (x–z, metres) of the claw-curved shank band and its share.
 
@@ -495,8 +517,8 @@ def bioinspired_side_view(
         (0.35 m for the built-in curve). A profile is scaled uniformly to this height.
     top_chord, front_radius, back_radius, tip_angle_deg : float
         Built-in claw curve only: L2, R1, R2 [m] and the front edge's tip angle [deg].
-    share_length, share_thickness : float
-        L3 and the share's plate thickness [m].
+    share : Share
+        The share; its length L3 and thickness shape the side view [m].
 
     Returns
     -------
@@ -509,9 +531,7 @@ def bioinspired_side_view(
     >>> round(band.bounds[3] - band.bounds[1], 3)
     0.35
     """
-    share = share_side_view(
-        rake_angle_deg, share_length=share_length, share_thickness=share_thickness
-    )
+    side = share_side_view(rake_angle_deg, share=share)
     if profile is None:
         front, back = default_claw_edges(
             front_radius=front_radius,
@@ -523,8 +543,8 @@ def bioinspired_side_view(
         band = _band_polygon(front, back, height)
     else:
         band = claw_band_side_view(profile, shank_length)
-    nose_middle_z = 0.5 * _nose_height(share)
-    return shapely.affinity.translate(band, yoff=nose_middle_z), share
+    nose_middle_z = 0.5 * _nose_height(side)
+    return shapely.affinity.translate(band, yoff=nose_middle_z), side
 
 
 def _nose_height(share: Polygon) -> float:
@@ -542,9 +562,7 @@ def build_bioinspired_shank(
     front_radius: float = 0.145,
     back_radius: float = 0.230,
     tip_angle_deg: float = 35.0,
-    share_length: float = 0.165,
-    share_width: float = 0.040,
-    share_thickness: float = 0.010,
+    share: Share = PAPER_SHARE,
 ) -> trimesh.Trimesh:
     """The claw-curved (bioinspired) shank with its share, as one watertight mesh.
 
@@ -562,8 +580,8 @@ def build_bioinspired_shank(
         Lateral width L1 of the shank [m]; None: the profile's ``width_m`` (0.025 m).
     top_chord, front_radius, back_radius, tip_angle_deg : float
         Built-in claw curve only (ignored with a profile): L2, R1, R2 [m], tip angle [deg].
-    share_length, share_width, share_thickness : float
-        L3, L4 and the plate thickness of the share [m].
+    share : Share
+        L3, L4 and the plate thickness of the share [m]; the paper's by default.
 
     Returns
     -------
@@ -578,8 +596,8 @@ def build_bioinspired_shank(
     """
     if shank_width is None:
         shank_width = 0.025 if profile is None else float(load_profile(profile)["width_m"])
-    width, share_w = _require_widths(shank_width, share_width)
-    band, share = bioinspired_side_view(
+    width = _require_positive("shank_width", shank_width)
+    band, side = bioinspired_side_view(
         rake_angle_deg,
         profile,
         shank_length=shank_length,
@@ -587,10 +605,9 @@ def build_bioinspired_shank(
         front_radius=front_radius,
         back_radius=back_radius,
         tip_angle_deg=tip_angle_deg,
-        share_length=share_length,
-        share_thickness=share_thickness,
+        share=share,
     )
-    return extrude_side_profiles([(band, width), (share, share_w)])
+    return extrude_side_profiles([(band, width), (side, share.width)])
 
 
 def measure_rake_angle(mesh: trimesh.Trimesh) -> float:
