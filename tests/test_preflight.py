@@ -209,6 +209,11 @@ def test_a_fill_too_low_to_settle_above_the_surface_is_refused():
     assert error.field == "bed.surcharge_fill_height" and "settle" in error.allowed
 
 
+def test_a_built_shank_of_inconsistent_dimensions_is_refused_naming_the_dimension():
+    bad = scenario(tool={"kind": "conventional", "shank_length": 0.05})
+    assert refused(check_scenario, bad).field == "tool.shank_length"
+
+
 def test_a_tool_wider_than_the_bin_is_refused():
     assert refused(check_scenario, scenario(tool={"scale": 12.0})).field == "bed.width"
 

@@ -3,9 +3,10 @@
 A scenario has the tables ``[bed]`` (bin size, particles, the preparation protocol, and in
 ``[bed.soil]`` the soil's contact parameters — the bed is made of that soil, so a study's
 replicate beds are keyed by the whole ``bed`` table), ``[tool]`` (which shank, depth, speed,
-rake angle), ``[run]`` (engine settings and outputs) and ``[analysis]`` (zones and
-thresholds). Every field has a default, so ``soilbin run`` works on a scenario that names only
-what differs. Bad values raise :class:`~soilbin.errors.InputError` naming the dotted field.
+rake angle, the shank's dimensions and in ``[tool.share]`` the share's), ``[run]`` (engine
+settings and outputs) and ``[analysis]`` (zones and thresholds). Every field has a default,
+so ``soilbin run`` works on a scenario that names only what differs. Bad values raise
+:class:`~soilbin.errors.InputError` naming the dotted field.
 """
 
 from __future__ import annotations
@@ -173,8 +174,36 @@ class BedConfig(FillConfig):
         return self
 
 
+class ShareConfig(_Model):
+    """The cutting share's dimensions (defaults: the paper's Figure 4 L3, L4 and 10 mm)."""
+
+    length: float = Field(0.165, gt=0, description="m, L3 along the share's top face")
+    width: float = Field(0.040, gt=0, description="m, L4, lateral")
+    thickness: float = Field(0.010, gt=0, description="m, normal to the share's faces")
+
+    def share(self):
+        """The :class:`~soilbin.geometry.shanks.Share` the tool builders take.
+
+        Examples
+        --------
+        >>> ShareConfig(width=0.05).share()
+        Share(length=0.165, width=0.05, thickness=0.01)
+        """
+        from soilbin.geometry.shanks import Share
+
+        return Share(self.length, self.width, self.thickness)
+
+
+#: The [tool] keys that shape a built shank; a mesh (``kind = "mesh"``) carries its own shape.
+SHANK_DIMENSIONS = ("share", "shank_width", "shank_length", "shank_chord")
+
+
 class ToolConfig(_Model):
-    """The tool and its operating point."""
+    """The tool and its operating point.
+
+    The built shanks' dimensions (``[tool.share]``, ``shank_width``, ``shank_length``,
+    ``shank_chord``) are unset by default: the builders' defaults (the paper's) then apply.
+    """
 
     kind: Literal["bioinspired", "conventional", "mesh"] = "bioinspired"
     mesh_file: str | None = Field(None, description="STL/OBJ/PLY, with kind = 'mesh'")
@@ -184,12 +213,50 @@ class ToolConfig(_Model):
     depth: float = Field(0.224, gt=0, description="m, share tip below the surface")
     speed: float = Field(1.34, gt=0, description="m/s, along +x")
     scale: float = Field(1.0, gt=0, description="geometric scale of the built shank")
+    share: ShareConfig | None = Field(
+        None, description="[tool.share]; unset: the paper's (L3 165 mm, L4 40 mm, 10 mm thick)"
+    )
+    shank_width: float | None = Field(
+        None, gt=0, description="m, L1; unset: 0.025 (bioinspired with a profile: its width_m)"
+    )
+    shank_length: float | None = Field(
+        None, gt=0, description="m, height of the shank's top above the tip (bioinspired: above "
+        "the claw tip, mid-nose); unset: 0.35 (with a profile: its length_m)",
+    )  # fmt: skip
+    shank_chord: float | None = Field(
+        None, gt=0, description="m, L2 of the conventional shank; unset: 0.080"
+    )
 
     @model_validator(mode="after")
     def _check(self):
-        if self.kind == "mesh" and not self.mesh_file:
-            raise InputError("tool.mesh_file", None, "a mesh file path when tool.kind = 'mesh'")
+        if self.kind == "mesh":
+            if not self.mesh_file:
+                raise InputError("tool.mesh_file", None, "a mesh file path when tool.kind = 'mesh'")
+            for name in SHANK_DIMENSIONS:
+                value = getattr(self, name)
+                if value is not None:
+                    if isinstance(value, ShareConfig):
+                        value = value.model_dump(exclude_unset=True)
+                    raise InputError(f"tool.{name}", value, "unset with tool.kind = 'mesh' "
+                                     "(a mesh carries its own shape)")  # fmt: skip
+        if self.kind == "bioinspired" and self.shank_chord is not None:
+            raise InputError("tool.shank_chord", self.shank_chord, "unset with tool.kind = "
+                             "'bioinspired' (the claw's chord follows its curve)")  # fmt: skip
         return self
+
+    def shank_keywords(self) -> dict:
+        """The keywords of the shank builder (:mod:`soilbin.geometry.shanks`) that these
+        dimensions set; the unset ones are left to the builder's defaults.
+
+        Examples
+        --------
+        >>> ToolConfig(kind="conventional", shank_chord=0.07).shank_keywords()
+        {'shank_chord': 0.07}
+        """
+        out = {k: getattr(self, k) for k in SHANK_DIMENSIONS[1:] if getattr(self, k) is not None}
+        if self.share is not None:
+            out["share"] = self.share.share()
+        return out
 
 
 class RunConfig(_Model):

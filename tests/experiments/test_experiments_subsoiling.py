@@ -5,10 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from soilbin.config import parse_scenario
+from soilbin.config import dump_scenario, load_scenario, parse_scenario
 from soilbin.engine.simulation import Simulation
+from soilbin.errors import InputError
 from soilbin.experiments.bed import prepare_bed
 from soilbin.experiments.subsoiling import build_tool, run_subsoiling
+from soilbin.geometry import Share, build_conventional_shank
 from soilbin.io.runfolder import is_complete, read_metrics, read_time_series_csv
 from soilbin.io.snapshots import read_snapshot_times
 
@@ -46,6 +48,69 @@ def test_tool_mesh_sits_with_its_tip_at_the_origin():
     assert mesh.is_watertight
     assert mesh.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)
     assert mesh.bounds[1, 0] == pytest.approx(0.0, abs=1e-9)  # nothing ahead of the tip
+
+
+def test_a_scenario_share_table_sets_the_share_of_either_shank():
+    for kind in ("bioinspired", "conventional"):
+        default = build_tool(parse_scenario({"tool": {"kind": kind}}).tool)
+        wide = build_tool(parse_scenario({"tool": {"kind": kind, "share": {"width": 0.05}}}).tool)
+        assert default.bounds[:, 1] == pytest.approx([-0.020, 0.020])
+        assert wide.bounds[:, 1] == pytest.approx([-0.025, 0.025])  # the share is 50 mm wide
+        # the share (L3 · L4 · t) grows by L3 · t · 10 mm where it stands out of the shank
+        assert wide.volume - default.volume == pytest.approx(0.165 * 0.010 * 0.010, rel=1e-6)
+
+
+def test_scenario_shank_dimensions_reach_the_builder():
+    tool = {"kind": "conventional", "rake_angle_deg": 30.0, "shank_width": 0.03,
+            "shank_length": 0.4, "shank_chord": 0.07,
+            "share": {"length": 0.15, "width": 0.05, "thickness": 0.012}}  # fmt: skip
+    built = build_tool(parse_scenario({"tool": tool}).tool)
+    expected = build_conventional_shank(
+        30.0, shank_width=0.03, shank_length=0.4, shank_chord=0.07, share=Share(0.15, 0.05, 0.012)
+    )
+    np.testing.assert_array_equal(built.vertices, expected.vertices)
+    np.testing.assert_array_equal(built.faces, expected.faces)
+
+
+def test_unset_shank_dimensions_leave_the_scenario_and_its_file_as_before():
+    tool = parse_scenario({}).tool
+    assert tool.share is None and tool.shank_keywords() == {}
+    text = dump_scenario(parse_scenario({"tool": {"kind": "mesh", "mesh_file": "a.stl"}}))
+    assert "share" not in text and "shank" not in text  # a mesh run's scenario.toml reads back
+
+
+def test_a_share_table_reads_back_from_the_dumped_scenario(tmp_path):
+    scenario = parse_scenario({"tool": {"share": {"width": 0.05}, "shank_length": 0.3}})
+    (tmp_path / "s.toml").write_text(dump_scenario(scenario))
+    assert load_scenario(tmp_path / "s.toml") == scenario
+
+
+@pytest.mark.parametrize(
+    ("tool", "field"),
+    [
+        ({"kind": "mesh", "mesh_file": "a.stl", "share": {"width": 0.05}}, "tool.share"),
+        ({"kind": "mesh", "mesh_file": "a.stl", "shank_width": 0.03}, "tool.shank_width"),
+        ({"kind": "mesh", "mesh_file": "a.stl", "shank_length": 0.3}, "tool.shank_length"),
+        ({"kind": "mesh", "mesh_file": "a.stl", "shank_chord": 0.07}, "tool.shank_chord"),
+        ({"kind": "bioinspired", "shank_chord": 0.07}, "tool.shank_chord"),
+        ({"share": {"width": 0.0}}, "tool.share.width"),
+        ({"share": {"length": -0.1}}, "tool.share.length"),
+        ({"share": {"thick": 0.01}}, "tool.share.thick"),
+        ({"shank_width": 0.0}, "tool.shank_width"),
+    ],
+)
+def test_bad_or_misplaced_shank_dimensions_are_refused_naming_the_field(tool, field):
+    with pytest.raises(InputError) as err:
+        parse_scenario({"tool": tool})
+    assert err.value.field == field
+    assert "\n" not in str(err.value)
+
+
+def test_a_dimension_the_builder_refuses_names_its_tool_key():
+    tool = parse_scenario({"tool": {"kind": "conventional", "share": {"length": 0.9}}}).tool
+    with pytest.raises(InputError, match="share's top") as err:
+        build_tool(tool)
+    assert err.value.field == "tool.shank_length"
 
 
 def test_pass_writes_a_complete_run_folder(finished):

@@ -28,7 +28,7 @@ from soilbin.analysis.frames import AnalysisZone, ParticleFrame
 from soilbin.analysis.metrics import TillageAnalysis, analyse_tillage
 from soilbin.analytic.godwin_odogherty import godwin_odogherty_draft
 from soilbin.analytic.wedge import SoilStrength
-from soilbin.config import Scenario, ToolConfig, dump_scenario
+from soilbin.config import SHANK_DIMENSIONS, Scenario, ToolConfig, dump_scenario
 from soilbin.engine.backend import make_simulation
 from soilbin.engine.diagnostics import OVERLAP_RATIO_WARNING
 from soilbin.engine.freezing import Freezing
@@ -60,7 +60,9 @@ log = logging.getLogger("soilbin")
 
 
 def build_tool(tool: ToolConfig) -> trimesh.Trimesh:
-    """The tool mesh in metres, share tip at the origin, travel +x, z up.
+    """The tool mesh in metres, share tip at the origin, travel +x, z up; a built shank has
+    the scenario's dimensions (``[tool.share]``, ``shank_*``), and a dimension the builder
+    refuses is an :class:`InputError` naming its ``tool.`` key.
 
     Examples
     --------
@@ -68,17 +70,28 @@ def build_tool(tool: ToolConfig) -> trimesh.Trimesh:
     >>> mesh = build_tool(ToolConfig(kind="conventional"))
     >>> bool(mesh.is_watertight), round(float(mesh.bounds[0, 2]), 6)
     (True, 0.0)
+    >>> build_tool(ToolConfig(kind="conventional", shank_length=0.05))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: tool.shank_length = 0.05 is not allowed: must be above the ...
     """
     from soilbin import geometry
 
-    if tool.kind == "conventional":
-        mesh = geometry.build_conventional_shank(rake_angle_deg=tool.rake_angle_deg)
-    elif tool.kind == "bioinspired":
-        mesh = geometry.build_bioinspired_shank(
-            rake_angle_deg=tool.rake_angle_deg, profile=tool.profile
-        )
-    else:
-        mesh = geometry.load_tool_mesh(tool.mesh_file, units=tool.mesh_units)
+    try:
+        if tool.kind == "conventional":
+            mesh = geometry.build_conventional_shank(
+                rake_angle_deg=tool.rake_angle_deg, **tool.shank_keywords()
+            )
+        elif tool.kind == "bioinspired":
+            mesh = geometry.build_bioinspired_shank(
+                rake_angle_deg=tool.rake_angle_deg, profile=tool.profile, **tool.shank_keywords()
+            )
+        else:
+            mesh = geometry.load_tool_mesh(tool.mesh_file, units=tool.mesh_units)
+    except InputError as exc:
+        if exc.field.split(".")[0] not in SHANK_DIMENSIONS:
+            raise
+        raise InputError(f"tool.{exc.field}", exc.value, exc.allowed) from None
     if tool.scale != 1.0:
         mesh = mesh.copy()
         mesh.apply_scale(tool.scale)

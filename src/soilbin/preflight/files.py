@@ -56,6 +56,8 @@ def tool_mesh(tool: ToolConfig) -> trimesh.Trimesh:
             warnings.simplefilter("ignore", ToolMeshWarning)
             mesh = build_tool(tool)
     except InputError as exc:
+        if exc.field.startswith("tool."):  # a dimension of the built shank, named already
+            raise
         raise InputError(field, value, exc.allowed) from None
     except Exception as exc:  # a geometry library failing on odd input: still one line
         raise InputError(field, value, f"a tool soilbin can build ({exc})") from None
