@@ -567,9 +567,10 @@ def measure_run(folder: Path, scenario: Scenario, source: Path | None = None) ->
                           np.asarray(series["tool_x_m"]), force, source)  # fmt: skip
     metrics = result.metrics()
     units = metrics.pop("units")
+    tine_width = 0.025 if scenario.tool.shank_width is None else scenario.tool.shank_width
     estimate = godwin_odogherty_draft(
         scenario.tool.depth,
-        0.025 * scenario.tool.scale,
+        tine_width * scenario.tool.scale,
         scenario.tool.rake_angle_deg,
         soil_strength(scenario, result.bulk_density_before),
         speed=scenario.tool.speed,
