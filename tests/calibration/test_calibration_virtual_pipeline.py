@@ -143,6 +143,33 @@ def test_an_interrupted_calibration_resumes_without_rerunning_finished_tests(
     assert _without_wall_times(document) == _without_wall_times(uninterrupted)
 
 
+def test_a_bin_density_ratio_sets_the_confirmation_against_the_target_in_the_bin(
+    calibrated, tmp_path
+):
+    import shutil
+
+    config, out, _ = calibrated
+    shutil.copytree(out / "tests", tmp_path / "tests")
+    base = load_calibration_config(config)
+    in_container = calibrate(base, tmp_path, workers=1)
+    # a bin that packs twice as dense as the test, and a target twice as high: the same tests
+    doubled = load_calibration_config(
+        config, ["packing.bin_density_ratio=2.0", "packing.target_bulk_density=2300.0"]
+    )
+    in_bin = calibrate(doubled, tmp_path, workers=1)
+    assert in_bin["runs"] == 0
+    assert in_bin["calibrated_soil"] == in_container["calibrated_soil"]
+    confirmation = in_bin["packing"]["confirmation"]
+    measured = in_container["packing"]["confirmation"]["bulk_density"]
+    assert confirmation["bulk_density"] == pytest.approx(measured)
+    assert confirmation["bin_bulk_density"] == pytest.approx(2.0 * measured)
+    assert in_bin["targets"]["bulk_density"]["value"] == pytest.approx(2.0 * measured)
+    assert in_bin["targets"]["bulk_density"]["tolerance"] == pytest.approx(23.0)
+    assert confirmation["error_percent"] == pytest.approx(
+        in_container["packing"]["confirmation"]["error_percent"]
+    )
+
+
 def test_second_run_resumes_without_rerunning(calibrated):
     config, out, _ = calibrated
     again = CliRunner().invoke(app, ["calibrate", str(config), "--out", str(out), "--workers", "1"])

@@ -20,6 +20,11 @@ Order, as in the paper:
    hierarchically at ``reduce_alpha`` (:func:`~soilbin.calibration.rsm.fit_response_surface`),
    optimised to the measured bulk density (:func:`~soilbin.calibration.rsm.optimize_to_target`,
    nearest the design centre), and a confirmation packing test at the optimum gives the error.
+   The lab measures its density in the soil bin, and a test container's walls carry part of
+   the fill's weight (Janssen), so a small container packs looser than the bin:
+   ``bin_density_ratio`` (the bin's density over the confirmation test's, measured on one soil)
+   turns the confirmation into the bin's density before it is set against the target
+   (``benchmarks/CALIBRATION.md``, section 3).
 
 Resume: the virtual tests are the runs of a study without beds in ``tests/`` of the output
 folder (:mod:`soilbin.calibration.virtual_tests`): the results store ``tests/study.sqlite``
@@ -69,6 +74,11 @@ class PackingCalibration(_Model):
     center_points: int = Field(5, ge=1)
     reduce_alpha: float = Field(0.05, gt=0, lt=1)
     tolerance_percent: float = Field(1.0, gt=0, description="% of the target density")
+    bin_density_ratio: float = Field(
+        1.0, gt=0, description="the soil bin's bulk density over the confirmation test's, "
+        "measured on one soil (the test's walls carry part of the fill's weight); the "
+        "confirmation's density times this is what meets the target",
+    )  # fmt: skip
     test: PackingTestConfig = PackingTestConfig()
     confirm_test: PackingTestConfig | None = Field(
         None, description="the test that confirms the optimum (the bin's particle size); "
@@ -298,11 +308,12 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
     packing = config.packing
     confirm_test = packing.confirm_test or packing.test
     target = packing.target_bulk_density
+    ratio = packing.bin_density_ratio
     factors = list(packing.factors)
     soil, runs, path = config.soil, 0, []
     friction = design = surface = optimum = confirmed = None
-    pile_height = None
-    on_surface = target
+    pile_height = rho = None
+    on_surface = target / ratio
     tolerance = packing.tolerance_percent / 100.0 * target  # kg/m³
     for round_ in range(config.max_iterations):
         if config.repose is not None:
@@ -323,29 +334,34 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
             soil = _soil_with(soil, optimum["factors"])
             confirmed, ran = _confirm(confirm_test, soil, out)
             runs += ran
-            miss = confirmed["bulk_density"] - target
+            rho = ratio * confirmed["bulk_density"]  # in the bin
+            miss = rho - target
             path.append({"round": round_, "step": "density", "attempt": attempt,
                          "target_on_surface": on_surface, **optimum["factors"],
-                         "bulk_density": confirmed["bulk_density"]})  # fmt: skip
+                         "bulk_density": confirmed["bulk_density"],
+                         "bin_bulk_density": rho})  # fmt: skip
             if abs(miss) <= tolerance:
                 break
-            on_surface -= miss  # the surface's level is off by the miss: aim that much off
+            on_surface -= miss / ratio  # the surface's level is off by the miss: aim that much off
         if config.repose is None:
             break
         pile_height, ran = _pile(config.repose, soil, out)
         runs += ran
         path.append({"round": round_, "step": "pile check", "pile_height": pile_height})
-        density_ok = abs(confirmed["bulk_density"] - target) <= tolerance
+        density_ok = abs(rho - target) <= tolerance
         pile_ok = abs(pile_height - config.repose.target_pile_height) <= config.repose.tolerance
         if pile_ok and density_ok:
             break
-    rho = confirmed["bulk_density"]
+    measured = confirmed["bulk_density"]
     confirmation = {
-        "bulk_density": rho,
+        "bulk_density": measured,
+        "bin_density_ratio": ratio,
+        "bin_bulk_density": rho,
         "predicted": optimum["predicted"],
         "target": target,
         "error_percent": 100.0 * (rho - target) / target,
-        "prediction_error_percent": 100.0 * (rho - optimum["predicted"]) / optimum["predicted"],
+        "prediction_error_percent": 100.0 * (measured - optimum["predicted"])
+        / optimum["predicted"],
         "solid_fraction": confirmed["solid_fraction"],
         "coordination_number": confirmed["coordination_number"],
         "mean_overlap_ratio": confirmed["mean_overlap_ratio"],
