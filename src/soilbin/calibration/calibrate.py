@@ -352,16 +352,15 @@ def calibrate(config: CalibrationConfig, out_dir: str | Path, workers: int | Non
         pile_ok = abs(pile_height - config.repose.target_pile_height) <= config.repose.tolerance
         if pile_ok and density_ok:
             break
-    measured = confirmed["bulk_density"]
+    measured, predicted = confirmed["bulk_density"], optimum["predicted"]
     confirmation = {
         "bulk_density": measured,
         "bin_density_ratio": ratio,
         "bin_bulk_density": rho,
-        "predicted": optimum["predicted"],
+        "predicted": predicted,
         "target": target,
         "error_percent": 100.0 * (rho - target) / target,
-        "prediction_error_percent": 100.0 * (measured - optimum["predicted"])
-        / optimum["predicted"],
+        "prediction_error_percent": 100.0 * (measured - predicted) / predicted,
         "solid_fraction": confirmed["solid_fraction"],
         "coordination_number": confirmed["coordination_number"],
         "mean_overlap_ratio": confirmed["mean_overlap_ratio"],
