@@ -135,6 +135,16 @@ def test_the_calibrated_paper_study_runs_on_the_soil_file_calibrate_wrote():
     assert len(study.runs) == 2
 
 
+def test_the_cohesive_paper_study_runs_on_the_cohesive_soil_file():
+    study = load_study(EXAMPLES / "compare_shanks_paper_cohesive.toml")
+    (bed,) = study.beds.values()
+    soil = bed.parameters["soil"]
+    assert soil["cohesion_version"] == "V2"  # bonds kept, unlike paper.toml's soil
+    assert soil["cohesion_energy_density"] == pytest.approx(2000.0)
+    assert soil["rolling_friction"] == pytest.approx(0.02)
+    assert len(study.runs) == 2
+
+
 def test_example_sweeps_hold_the_other_setting_fixed():
     rake = load_study(EXAMPLES / "rake_sweep.toml")
     assert {r.scenario["tool"]["depth"] for r in rake.runs} == {0.135}
