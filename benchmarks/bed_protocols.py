@@ -1,10 +1,12 @@
 """Tall fill against its cheap equivalent, the surcharge: bed density and draft, same tool.
 
-Prepares the demo's bed (examples/demo.toml: 1.0 × 0.4 × 0.15 m, 12 mm particles) twice —
+Prepares the demo's bed (examples/demo.toml: 2.4 × 0.4 × 0.15 m, 12 mm particles) twice —
 ``tall-fill`` (filled 0.54 m, the paper's 0.9 m / 0.25 m ratio, settled, trimmed) and
-``surcharge`` (filled 0.34 m, pressed with ``--surcharge-stress``, default 3 kPa, lifted,
-trimmed) — then pulls the
-conventional shank through each (0.12 m, 1.34 m/s, 35°) and prints one JSON object.
+``surcharge`` (the demo's own protocol: filled 0.42 m, pressed with ``--surcharge-stress``,
+default 3 kPa, lifted, trimmed) — then pulls the conventional shank through each (0.12 m,
+1.34 m/s, 35°) and prints one JSON object. A protocol's bed or pass already in ``OUT`` (a
+``bed.h5``, a finished ``pass/`` folder) is read instead of run again, so the demo's own bed
+and conventional pass can stand in for the surcharge side.
 
     python benchmarks/bed_protocols.py --out runs/bed_protocols [--surcharge-bed demo/bed.h5]
         [--surcharge-stress 3000]
