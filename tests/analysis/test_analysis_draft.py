@@ -78,3 +78,21 @@ def test_a_detector_end_beyond_the_record_ends_the_window_with_the_record():
     x, force = _record()
     r = summarize_draft(x, force, min_length=0.3, x_end=3.0)
     assert r.detected and r.x_end == pytest.approx(2.0)
+
+
+def test_a_rise_and_a_fall_that_cancel_in_the_slope_are_not_a_steady_draft():
+    # the 3.0 m demo-size bin's shape: a rise over 0.9-1.3 m, a plateau, a fall over the last
+    # 0.4 m; from 0.8 m the two cancel in the least-squares slope, but not in the thirds' means
+    x = np.linspace(0.0, 2.4, 4801)
+    noise = 6.0 * np.sin(2 * np.pi * x / 0.013)
+    draft = np.interp(x, [0, 0.1, 0.9, 1.3, 2.0, 2.4], [0, 240, 250, 285, 285, 250]) + noise
+    with pytest.raises(InputError, match="hump"):
+        find_steady_state_start(x, draft, window=0.1, min_length=0.3)
+    assert find_steady_state_start(x, draft, window=0.1, min_length=0.3, x_end=2.0) == (
+        pytest.approx(1.2, abs=1e-9)
+    )
+    force = np.zeros((len(x), 3))
+    force[:, 0] = -draft
+    hump = summarize_draft(x, force, zone=(0.8, 2.4))
+    assert abs(hump.trend) * 1.6 <= hump.draft_force_sd  # the slope alone would pass it
+    assert not hump.steady

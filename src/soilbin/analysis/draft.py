@@ -5,13 +5,15 @@ travels along +x (``travel_direction=+1``) or −x (−1); the draft is the comp
 against the travel direction, ``draft = −travel_direction · F_x``, positive when the soil resists.
 
 The paper reports the mean draft "during the stable fluctuation phase" (its section 3.4.1), so a
-draft is only called steady when its collection window has no trend: the least-squares slope
-of the draft against travel over the window, times the window's length, must stay below the
-draft's standard deviation there (a trend smaller than the fluctuation), and the window must
-be at least ``min_length`` long. The detector takes the longest such window that ends with
-the record (:func:`find_steady_state_start`). A record that keeps climbing has none: its draft
-is then reported over a fallback zone with ``steady = False`` and its trend, never as a
-steady draft.
+draft is only called steady when its collection window has no trend and no hump
+(:func:`is_steady`): the least-squares slope of the draft against travel over the window, times
+the window's length, must stay below the draft's standard deviation there (a trend smaller than
+the fluctuation), **and** the means of the window's three thirds (by travel) must lie within one
+standard deviation of each other (a rise followed by a fall has no slope but fails this), and
+the window must be at least ``min_length`` long. The detector takes the longest such window
+that ends with the record (:func:`find_steady_state_start`). A record that keeps climbing has
+none: its draft is then reported over a fallback zone with ``steady = False`` and its trend,
+never as a steady draft.
 """
 
 from __future__ import annotations
@@ -86,9 +88,8 @@ def find_steady_state_start(
 
     Rule: the record (up to ``x_end``) is cut at every ``window`` metres of tool travel; the
     steady state starts at the first cut from which the rest of the record, at least
-    ``min_length`` long and at least two windows, has ``|trend| × length ≤ SD`` (the
-    least-squares slope of the draft against travel times the tail's length, against the
-    standard deviation of its samples).
+    ``min_length`` long and at least two windows, is steady by :func:`is_steady` (no trend, no
+    hump).
 
     Parameters
     ----------
@@ -125,17 +126,13 @@ def find_steady_state_start(
     k = 0
     while total - k * window >= max(min_length, 2 * window) - 1e-12:
         tail = travel >= k * window - 1e-12
-        length = total - k * window
-        sample = d[tail]
-        if len(sample) >= 3:
-            trend = measure_draft_trend(travel[tail], sample)
-            if abs(trend) * length <= np.std(sample, ddof=1):
-                return float(x[np.argmax(tail)])
+        if tail.sum() >= 3 and is_steady(travel[tail], d[tail]):
+            return float(x[np.argmax(tail)])
         k += 1
     raise InputError(
         "analysis.draft_min_length", min_length,
-        "a length over which the draft has no trend (none found: the draft climbs or falls "
-        "to the end of the record)",
+        "a length over which the draft has no trend or hump (none found: the draft climbs "
+        "or falls to the end of the record)",
     )  # fmt: skip
 
 
@@ -204,7 +201,7 @@ def summarize_draft(
     sample = draft[inside]
     sd = float(np.std(sample, ddof=1))
     trend = measure_draft_trend(x[inside], sample)
-    steady = bool(abs(trend) * (hi - lo) <= sd and hi - lo >= min_length - 1e-12)
+    steady = is_steady(x[inside], sample) and hi - lo >= min_length - 1e-12
     return DraftResult(
         draft_force=float(np.mean(sample)),
         draft_force_sd=sd,
@@ -215,6 +212,46 @@ def summarize_draft(
         trend=trend,
         steady=steady,
     )
+
+
+def is_steady(tool_x, draft) -> bool:
+    """Whether a stretch of draft has neither a trend nor a hump (see the module notes).
+
+    Steady: ``|trend| × length ≤ SD`` (least-squares slope against travel, the stretch's
+    length, the sample standard deviation) and the means of the stretch's three thirds by
+    travel span at most one SD.
+
+    Parameters
+    ----------
+    tool_x : (T,) array, m — tool position, monotonic.
+    draft : (T,) array, N.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    Noise about a level, a ramp, and a rise-and-fall without a net slope:
+
+    >>> x = np.linspace(0.0, 0.6, 601)
+    >>> noise = 8.0 * np.sin(2 * np.pi * x / 0.013)
+    >>> is_steady(x, 280.0 + noise), is_steady(x, 250.0 + 100.0 * x + noise)
+    (True, False)
+    >>> is_steady(x, 280.0 - 120.0 * np.abs(x - 0.3) + noise)
+    False
+    """
+    x = np.asarray(tool_x, float)
+    d = np.asarray(draft, float)
+    if len(d) < 3:
+        return False
+    sd = float(np.std(d, ddof=1))
+    length = abs(float(x[-1] - x[0]))
+    if abs(measure_draft_trend(x, d)) * length > sd:
+        return False
+    third = np.minimum((3.0 * np.abs(x - x[0]) / max(length, 1e-300)).astype(int), 2)
+    means = [d[third == k].mean() for k in range(3) if np.any(third == k)]
+    return bool(np.ptp(means) <= sd)
 
 
 def measure_draft_trend(tool_x, draft) -> float:
