@@ -557,6 +557,7 @@ def measure_run(folder: Path, scenario: Scenario, source: Path | None = None) ->
     Needs the folder's ``frames.h5`` and ``forces.csv`` only, so changing a threshold never
     needs a new DEM run (``soilbin analyse``)."""
     from soilbin.analysis import figures
+    from soilbin.geometry.shanks import PAPER_SHANK_WIDTH
     from soilbin.io.runfolder import read_time_series_csv
 
     frames, meta = load_checkpoint(folder / FRAMES_FILE)
@@ -567,7 +568,7 @@ def measure_run(folder: Path, scenario: Scenario, source: Path | None = None) ->
                           np.asarray(series["tool_x_m"]), force, source)  # fmt: skip
     metrics = result.metrics()
     units = metrics.pop("units")
-    tine_width = 0.025 if scenario.tool.shank_width is None else scenario.tool.shank_width
+    tine_width = scenario.tool.shank_width or PAPER_SHANK_WIDTH
     estimate = godwin_odogherty_draft(
         scenario.tool.depth,
         tine_width * scenario.tool.scale,

@@ -129,6 +129,9 @@ class Share:
 PAPER_SHARE = Share()
 """The paper's share: L3 = 165 mm, L4 = 40 mm, 10 mm thick; every builder's default."""
 
+PAPER_SHANK_WIDTH = 0.025
+"""The paper's shank width L1 [m]; the builders' default without a profile."""
+
 
 def _require_share(share: Share) -> Share:
     if not isinstance(share, Share):
@@ -254,7 +257,7 @@ def build_conventional_shank(
     rake_angle_deg: float = 35.0,
     *,
     shank_length: float = 0.35,
-    shank_width: float = 0.025,
+    shank_width: float = PAPER_SHANK_WIDTH,
     shank_chord: float = 0.080,
     share: Share = PAPER_SHARE,
 ) -> trimesh.Trimesh:
@@ -595,7 +598,9 @@ def build_bioinspired_shank(
     (True, True)
     """
     if shank_width is None:
-        shank_width = 0.025 if profile is None else float(load_profile(profile)["width_m"])
+        shank_width = (
+            PAPER_SHANK_WIDTH if profile is None else float(load_profile(profile)["width_m"])
+        )
     width = _require_positive("shank_width", shank_width)
     band, side = bioinspired_side_view(
         rake_angle_deg,
