@@ -29,7 +29,9 @@ def direct_bed():
 def test_prepared_bed_lies_below_the_surface_and_is_settled(direct_bed):
     cfg, bed = direct_bed
     particles, report = bed.particles, bed.report
-    assert (particles.position[:, 2] <= 0.0).all()
+    # trimmed at z = 0, the bed springs back a little as the cut relieves its overlaps (HSCM's
+    # unloading branch): tens of micrometres here, far below a hundredth of a diameter
+    assert (particles.position[:, 2] <= 0.01 * cfg.particle_diameter).all()
     assert (particles.position[:, 2] - particles.radius >= -cfg.depth - 1e-3).all()
     assert report["settle"]["settled"]
     assert report["particles_kept"] < report["particles_filled"]  # the trim removed the top

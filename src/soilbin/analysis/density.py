@@ -56,7 +56,7 @@ def compute_bulk_density(positions, radii, masses, box: AnalysisZone, method="vo
     A 1 kg particle centred on the top face of a 1 m³ box counts half by volume:
 
     >>> box = AnalysisZone(0.0, 1.0, 0.0, 1.0, -1.0, 0.0)
-    >>> compute_bulk_density([[0.5, 0.5, 0.0]], [0.01], [1.0], box)
+    >>> round(compute_bulk_density([[0.5, 0.5, 0.0]], [0.01], [1.0], box), 12)
     0.5
     """
     p = check_array("positions", positions, (-1, 3))
