@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import typer
@@ -22,18 +21,10 @@ _MM = {"m": ("mm", 1e3), "m2": ("mm2", 1e6)}
 
 
 def _json(payload: dict) -> str:
-    """JSON text with NaN written as null (NaN is not valid JSON)."""
+    """Strict JSON text of *payload* (:func:`soilbin.io.runfolder.plain_json`: NaN as null)."""
+    from soilbin.io.runfolder import plain_json
 
-    def clean(value):
-        if isinstance(value, dict):
-            return {k: clean(v) for k, v in value.items()}
-        if isinstance(value, list | tuple):
-            return [clean(v) for v in value]
-        if isinstance(value, float) and math.isnan(value):
-            return None
-        return value
-
-    return json.dumps(clean(payload), indent=2, default=str)
+    return json.dumps(plain_json(payload), indent=2)
 
 
 def _pm(summary: dict, scale: float = 1.0, digits: int = 1) -> str:

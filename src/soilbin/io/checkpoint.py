@@ -17,20 +17,15 @@ import numpy as np
 
 from soilbin.errors import InputError
 from soilbin.io._atomic import atomic_path
+from soilbin.io.runfolder import plain_json
 
 FORMAT_NAME = "soilbin-checkpoint"
 FORMAT_VERSION = 1
 
 
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-
-
 def _encode_meta(meta: Mapping[str, Any]) -> str:
     try:
-        return json.dumps(dict(meta), default=_json_default)
+        return json.dumps(plain_json(dict(meta), strict=False, arrays=False))
     except (TypeError, ValueError) as error:
         raise InputError("meta", meta, f"a JSON-serialisable mapping ({error})") from None
 

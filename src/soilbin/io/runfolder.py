@@ -51,8 +51,12 @@ def partial_dir(final_dir: str | os.PathLike) -> Path:
     return final.parent / f".{final.name}.partial"
 
 
-def is_complete(run_dir: str | os.PathLike) -> bool:
-    """True when `run_dir` is a run folder that :class:`RunFolder` finished.
+def is_complete(run_dir: str | os.PathLike, marker: str = COMPLETE_MARKER) -> bool:
+    """True when `run_dir` is a finished run folder: it holds its *marker* file, and a
+    ``.json`` marker reads as JSON.
+
+    A :class:`RunFolder` marks itself with ``.complete``; a study's run and bed folders are
+    marked by their ``metrics.json`` and ``bed.json``, written last before the rename.
 
     Examples
     --------
@@ -61,11 +65,19 @@ def is_complete(run_dir: str | os.PathLike) -> bool:
     >>> with run_folder(final) as tmp:
     ...     is_complete(tmp)
     False
-    >>> is_complete(final)
-    True
+    >>> is_complete(final), is_complete(final, "metrics.json")
+    (True, False)
     """
-    folder = Path(run_dir)
-    return folder.is_dir() and (folder / COMPLETE_MARKER).is_file()
+    path = Path(run_dir) / marker
+    if not path.is_file():
+        return False
+    if path.suffix != ".json":
+        return True
+    try:
+        json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return True
 
 
 class RunFolder:
@@ -294,21 +306,33 @@ def read_metrics(run_dir: str | os.PathLike) -> tuple[dict[str, Any], dict[str, 
     return document, units
 
 
-def plain_json(value):
-    """*value* with NumPy scalars made plain and non-finite floats made None (strict JSON).
+def plain_json(value, strict: bool = True, arrays: bool = True):
+    """*value* with NumPy scalars and (if *arrays*) arrays made plain Python numbers and
+    lists, paths made strings and, if *strict*, non-finite floats made None (strict JSON): the
+    one JSON encoding of soilbin's results. Any other type raises ``TypeError``.
+    ``strict=False, arrays=False`` keeps NaN and ±inf (as Python's ``json`` writes them) and
+    refuses arrays, for metadata that must read back unchanged (checkpoints).
 
     Examples
     --------
-    >>> plain_json({"a": [np.float64(1.5), float("nan")]})
-    {'a': [1.5, None]}
+    >>> plain_json({"a": [np.float64(1.5), float("nan")], "b": np.arange(2)})
+    {'a': [1.5, None], 'b': [0, 1]}
+    >>> plain_json([np.float32(np.inf)], strict=False)
+    [inf]
     """
     if isinstance(value, dict):
-        return {str(k): plain_json(v) for k, v in value.items()}
+        return {str(k): plain_json(v, strict, arrays) for k, v in value.items()}
+    if isinstance(value, np.ndarray) and arrays:
+        value = value.tolist()
     if isinstance(value, list | tuple):
-        return [plain_json(v) for v in value]
+        return [plain_json(v, strict, arrays) for v in value]
     if isinstance(value, np.generic):
         value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if value is not None and not isinstance(value, str | int | float):
+        raise TypeError(f"a value of type {type(value).__name__} is not JSON-serialisable")
+    if strict and isinstance(value, float) and not math.isfinite(value):
         return None
     return value
 

@@ -65,6 +65,7 @@ from pathlib import Path
 from typing import Any
 
 from soilbin.errors import InputError
+from soilbin.io.runfolder import is_complete, plain_json
 from soilbin.progress import study_task
 from soilbin.studies.spec import Study, StudyRun
 from soilbin.studies.store import ResultsStore
@@ -140,15 +141,6 @@ def resolve_function(dotted: str, field: str) -> Callable[..., Any]:
     if not callable(function):
         raise InputError(field, dotted, "a callable")
     return function
-
-
-def is_complete(folder: Path, marker: str) -> bool:
-    """True when *folder* exists under its final name and holds a readable JSON *marker* file."""
-    try:
-        json.loads((folder / marker).read_text())
-    except (OSError, ValueError):
-        return False
-    return True
 
 
 def run_study(
@@ -332,7 +324,7 @@ def execute_run_task(
             metrics = run_function(copy.deepcopy(scenario), bed_dir, partial)
         if not isinstance(metrics, dict):
             raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
-        metrics = json.loads(json.dumps(metrics, default=_to_builtin))
+        metrics = plain_json(metrics)
         finished = time.time()
         record = {
             "id": run_id,
@@ -356,13 +348,6 @@ def execute_run_task(
             result["refusal"] = exc
         return result
     return {"status": "done", "started": started, "finished": finished, "metrics": metrics}
-
-
-def _to_builtin(value: Any) -> Any:
-    """Convert NumPy scalars and arrays in metrics to Python numbers and lists."""
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"a metric of type {type(value).__name__} is not JSON-serialisable")
 
 
 def _announce_start(run_id: str, started: float) -> None:
