@@ -12,6 +12,7 @@ so ``soilbin run`` works on a scenario that names only what differs. Bad values 
 from __future__ import annotations
 
 import tomllib
+from importlib import resources
 from pathlib import Path
 from typing import Literal
 
@@ -103,6 +104,9 @@ class SoilConfig(_Model):
 #: The direct protocol's fill height over the bed depth: a random fill at solid fraction 0.3
 #: settles to about 0.41 of its height with type C rolling friction (0.55 with type A).
 DIRECT_FILL_RATIO = 3.2
+
+#: Where the soils shipped with soilbin lie in the package (:func:`packaged_soils`).
+PACKAGED_SOILS = "data/soils"
 
 
 class FillConfig(_Model):
@@ -444,10 +448,25 @@ def load_scenario(path: str | Path, overrides=()) -> Scenario:
     return parse_scenario(include_soil_file(data, Path(path).parent), str(path))
 
 
+def packaged_soils() -> list[str]:
+    """Names of the soils shipped with soilbin (``soilbin/data/soils/NAME.toml``), which a
+    scenario includes with ``bed.soil_file = "NAME"``.
+
+    Examples
+    --------
+    >>> "paper_cohesive" in packaged_soils()
+    True
+    """
+    folder = resources.files("soilbin").joinpath(PACKAGED_SOILS)
+    return sorted(f.name[: -len(".toml")] for f in folder.iterdir() if f.name.endswith(".toml"))
+
+
 def include_soil_file(data: dict, base_dir: str | Path = ".") -> dict:
-    """*data* with its ``bed.soil_file`` (a TOML file holding a ``[bed.soil]`` table, such as
-    the ``soil.toml`` ``soilbin calibrate`` writes) read into ``bed.soil``; keys the scenario
-    gives in its own ``[bed.soil]`` win. The path is relative to *base_dir*.
+    """*data* with its ``bed.soil_file`` read into ``bed.soil``: a TOML file holding a
+    ``[bed.soil]`` table (such as the ``soil.toml`` ``soilbin calibrate`` writes), its path
+    relative to *base_dir*, or the name of a soil shipped with soilbin
+    (:func:`packaged_soils`; a file of that name in *base_dir* wins). Keys the scenario gives
+    in its own ``[bed.soil]`` win over the included ones.
 
     Examples
     --------
@@ -456,17 +475,28 @@ def include_soil_file(data: dict, base_dir: str | Path = ".") -> dict:
     >>> _ = (d / "soil.toml").write_text("[bed.soil]\\nyield_strength = 40000.0\\n")
     >>> include_soil_file({"bed": {"soil_file": "soil.toml"}}, d)
     {'bed': {'soil': {'yield_strength': 40000.0}}}
+    >>> soil = include_soil_file({"bed": {"soil_file": "paper_cohesive"}})["bed"]["soil"]
+    >>> soil["cohesion_energy_density"], soil["rolling_friction"]
+    (2000.0, 0.02)
     """
     bed = data.get("bed")
     if not isinstance(bed, dict) or "soil_file" not in bed:
         return data
     bed = dict(bed)
-    name = bed.pop("soil_file")
-    file = Path(base_dir) / str(name)
-    included = read_toml(file, "bed.soil_file")
+    name = str(bed.pop("soil_file"))
+    file = Path(base_dir) / name
+    if not file.is_file() and name in packaged_soils():
+        text = resources.files("soilbin").joinpath(f"{PACKAGED_SOILS}/{name}.toml").read_text()
+        included = tomllib.loads(text)
+    elif not file.is_file():
+        shipped = ", ".join(repr(n) for n in packaged_soils())
+        allowed = f"a TOML file relative to {Path(base_dir)} or a soil shipped with soilbin: "
+        raise InputError("bed.soil_file", name, allowed + shipped)
+    else:
+        included = read_toml(file, "bed.soil_file")
     soil = included.get("bed", {}).get("soil") if isinstance(included.get("bed"), dict) else None
     if not isinstance(soil, dict):
-        raise InputError("bed.soil_file", str(name), "a TOML file with a [bed.soil] table")
+        raise InputError("bed.soil_file", name, "a TOML file with a [bed.soil] table")
     bed["soil"] = {**soil, **bed.get("soil", {})}
     return {**data, "bed": bed}
 

@@ -145,6 +145,38 @@ def test_the_cohesive_paper_study_runs_on_the_cohesive_soil_file():
     assert len(study.runs) == 2
 
 
+def test_the_demo_and_the_demo_size_studies_run_on_one_soil_the_package_ships():
+    """One soil file: the demo, its example copy and the demo-size studies all include the
+    packaged ``paper_cohesive`` soil, whose values are those soilbin calibrate wrote (its
+    cohesion rounded from the optimiser's 1 999.99999 J/m³)."""
+    from importlib import resources
+
+    from soilbin.config import load_scenario, read_toml
+
+    packaged = resources.files("soilbin").joinpath("data/demo.toml").read_text()
+    assert (EXAMPLES.parent / "demo.toml").read_text() == packaged
+    demo_soil = load_scenario(EXAMPLES.parent / "demo.toml").bed.soil.model_dump()
+    calibrated = read_toml(EXAMPLES.parent / "calibration" / "paper_cohesive_soil.toml")
+    for key, value in calibrated["bed"]["soil"].items():
+        assert demo_soil[key] == (
+            pytest.approx(value, rel=1e-8) if isinstance(value, float) else value
+        )
+    for stem in ("compare_shanks", "depth_sweep", "rake_sweep", "compare_shanks_paper_cohesive"):
+        for bed in load_study(EXAMPLES / f"{stem}.toml").beds.values():
+            assert bed.parameters["soil"] == demo_soil
+
+
+def test_an_unknown_soil_name_is_refused_naming_the_soils_soilbin_ships(tmp_path):
+    from soilbin.config import include_soil_file
+
+    with pytest.raises(InputError, match="paper_cohesive") as caught:
+        include_soil_file({"bed": {"soil_file": "loam"}}, tmp_path)
+    assert caught.value.field == "bed.soil_file"
+    (tmp_path / "paper_cohesive").write_text("[bed.soil]\nrolling_friction = 0.1\n")
+    local = include_soil_file({"bed": {"soil_file": "paper_cohesive"}}, tmp_path)
+    assert local["bed"]["soil"] == {"rolling_friction": 0.1}  # a file of that name wins
+
+
 def test_example_sweeps_hold_the_other_setting_fixed():
     rake = load_study(EXAMPLES / "rake_sweep.toml")
     assert {r.scenario["tool"]["depth"] for r in rake.runs} == {0.135}
