@@ -209,7 +209,8 @@ def _soil(overrides: dict) -> dict:
 
 
 def run_repose(variant: dict) -> dict:
-    from soilbin.experiments.repose import ReposeScenario, parse_model, run_lifting_cylinder
+    from soilbin.config import ReposeScenario, parse_model
+    from soilbin.experiments.repose import run_lifting_cylinder
 
     data = tomllib.loads((ROOT / "examples/calibration/repose_paper.toml").read_text())
     data["soil"].update(_soil(variant))
@@ -223,8 +224,8 @@ def run_repose(variant: dict) -> dict:
 
 
 def run_packing(variant: dict) -> dict:
-    from soilbin.experiments.packing import PackingScenario, run_packing_test
-    from soilbin.experiments.repose import parse_model
+    from soilbin.config import PackingScenario, parse_model
+    from soilbin.experiments.packing import run_packing_test
 
     data = tomllib.loads((ROOT / "examples/calibration/packing_paper.toml").read_text())
     data["soil"].update(_soil(variant))

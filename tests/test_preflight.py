@@ -11,11 +11,9 @@ import pytest
 import trimesh
 
 from soilbin.calibration.calibrate import CalibrationConfig
-from soilbin.config import BedConfig, parse_scenario
+from soilbin.config import BedConfig, PackingScenario, ReposeScenario, parse_model, parse_scenario
 from soilbin.errors import InputError
 from soilbin.experiments.bed import Bed
-from soilbin.experiments.packing import PackingScenario
-from soilbin.experiments.repose import ReposeScenario, parse_model
 from soilbin.io.checkpoint import save_checkpoint
 from soilbin.preflight import (
     announce,
@@ -429,8 +427,7 @@ def test_every_example_passes_its_checks():
     from pathlib import Path
 
     from soilbin.calibration.calibrate import load_calibration_config
-    from soilbin.config import load_scenario
-    from soilbin.experiments.repose import load_model_file
+    from soilbin.config import load_model_file, load_scenario
     from soilbin.studies.spec import load_study
 
     examples = Path(__file__).parents[1] / "examples"

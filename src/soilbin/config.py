@@ -615,3 +615,146 @@ def dump_toml(data: dict) -> str:
 def dump_scenario(scenario: Scenario) -> str:
     """TOML text that :func:`load_scenario` reads back into the same scenario."""
     return dump_toml(scenario.model_dump())
+
+
+# -- the virtual tests' scenarios: the lifting cylinder and the packing test ----------------
+
+#: Smallest container side, in particle diameters: the control volume (the middle half) then
+#: starts three diameters from the side walls.
+MIN_WIDTH_IN_DIAMETERS = 12.0
+
+
+class PackingTestConfig(FillConfig):
+    """Container and preparation protocol of the packing test (SI units).
+
+    Defaults: a 0.2 × 0.2 m container of 8 mm particles trimmed to the bin's 0.25 m depth after
+    the paper's 0.9 m tall fill.
+    """
+
+    container_length: float = Field(0.2, gt=0, description="m")
+    container_width: float = Field(0.2, gt=0, description="m")
+
+    @model_validator(mode="after")
+    def _check(self):
+        smallest = MIN_WIDTH_IN_DIAMETERS * self.particle_diameter
+        for name in ("container_length", "container_width"):
+            if getattr(self, name) < smallest:
+                raise InputError(
+                    f"test.{name}",
+                    getattr(self, name),
+                    f">= {MIN_WIDTH_IN_DIAMETERS:g} particle diameters ({smallest:.4g} m) so "
+                    "that the side walls do not bias the control volume",
+                )
+        try:
+            self.bed_config()
+        except ValidationError as exc:
+            original = exc.errors()[0].get("ctx", {}).get("error")
+            if isinstance(original, InputError):
+                name = original.field.replace("bed.", "test.", 1)
+                raise InputError(name, original.value, original.allowed) from None
+            raise
+        return self
+
+    def bed_config(self) -> BedConfig:
+        """The :class:`~soilbin.config.BedConfig` of this container (same protocol options).
+
+        Examples
+        --------
+        >>> PackingTestConfig().bed_config().length
+        0.2
+        """
+        fill = self.model_dump(include=set(FillConfig.model_fields))
+        return BedConfig(length=self.container_length, width=self.container_width, **fill)
+
+
+class PackingScenario(_Model):
+    """A packing-density scenario: the soil and the test."""
+
+    name: str = "packing"
+    soil: SoilConfig = SoilConfig()
+    test: PackingTestConfig = PackingTestConfig()
+
+
+class ReposeTestConfig(_Model):
+    """Geometry and protocol of the lifting-cylinder test (SI units; defaults: the paper's)."""
+
+    pipe_inner_diameter: float = Field(0.09, gt=0, description="m")
+    pipe_height: float = Field(0.25, gt=0, description="m")
+    fill_height: float = Field(0.15, gt=0, description="m of loose soil in the pipe")
+    lift_speed: float = Field(0.0367, gt=0, description="m/s")
+    cap_inner_diameter: float = Field(0.10, gt=0, description="m")
+    cap_depth: float = Field(0.028, gt=0, description="m")
+    particle_diameter: float = Field(0.008, gt=0, description="m, nominal")
+    size_distribution: str = Field("normal", pattern="^(uniform|normal)$")
+    size_min: float = Field(0.95, gt=0)
+    size_max: float = Field(1.05, gt=0)
+    fill_solid_fraction: float = Field(0.3, gt=0, le=0.36)
+    fill_mode: Literal["trimmed", "loose"] = "loose"
+    loose_solid_fraction: float = Field(
+        0.55, gt=0, lt=0.74, description="of the loose column the 'loose' fill makes"
+    )
+    loose_drag: float = Field(
+        98.1, ge=0, description="1/s of background drag while the loose fill settles"
+    )
+    settle_max_time: float = Field(1.5, gt=0, description="s")
+    rest_max_time: float = Field(3.0, gt=0, description="s after the pipe is clear")
+    rest_min_time: float = Field(0.5, ge=0, description="s after the pipe is clear")
+    rest_speed: float = Field(0.005, gt=0, description="m/s: at rest below this 95th pct speed")
+    central_radius: float | None = Field(None, gt=0, description="m; default one particle diameter")
+    cone_r2: float = Field(0.95, gt=0, le=1)
+    seed: int = 1
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.size_min > self.size_max:
+            raise InputError("test.size_min", self.size_min, f"<= test.size_max ({self.size_max})")
+        if self.cap_inner_diameter <= self.pipe_inner_diameter:
+            raise InputError(
+                "test.cap_inner_diameter",
+                self.cap_inner_diameter,
+                f"> test.pipe_inner_diameter ({self.pipe_inner_diameter} m)",
+            )
+        if self.fill_height >= self.pipe_height:
+            raise InputError(
+                "test.fill_height", self.fill_height, f"< test.pipe_height ({self.pipe_height} m)"
+            )
+        if self.pipe_inner_diameter < 3 * self.particle_diameter * self.size_max:
+            raise InputError(
+                "test.particle_diameter",
+                self.particle_diameter,
+                "at most a third of test.pipe_inner_diameter",
+            )
+        return self
+
+
+class ReposeScenario(_Model):
+    """A lifting-cylinder scenario: the soil and the test."""
+
+    name: str = "repose"
+    soil: SoilConfig = SoilConfig()
+    test: ReposeTestConfig = ReposeTestConfig()
+
+
+def parse_model(model: type[BaseModel], data: dict, source: str = "scenario"):
+    """Validate *data* into *model*; raise :class:`InputError` naming the first bad field
+    (:func:`soilbin.config.validate`; *source* names a model-level error).
+
+    Examples
+    --------
+    >>> parse_model(ReposeScenario, {"test": {"lift_speed": 0.05}}).test.lift_speed
+    0.05
+    >>> parse_model(ReposeScenario, {"test": {"lift_speed": -1}})
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: test.lift_speed = -1 is not allowed: must be greater than 0
+    """
+    return validate(model, data, source, nested=False)
+
+
+def load_model_file(model: type[BaseModel], path: str | Path, overrides=()):
+    """Read a TOML file, set its ``KEY=VALUE`` *overrides* (``--set``;
+    :func:`soilbin.config.apply_overrides`) and validate it into *model* (see
+    :func:`parse_model`)."""
+    from soilbin.config import apply_overrides
+
+    return parse_model(model, apply_overrides(read_toml(path), overrides), str(path))

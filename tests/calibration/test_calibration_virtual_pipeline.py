@@ -9,10 +9,8 @@ from soilbin.calibration import virtual_tests
 from soilbin.calibration.calibrate import CalibrationConfig, calibrate, load_calibration_config
 from soilbin.calibration.virtual_tests import run_virtual_tests, virtual_test
 from soilbin.cli import app, main
-from soilbin.config import SoilConfig
+from soilbin.config import PackingTestConfig, SoilConfig, parse_model
 from soilbin.errors import InputError, SoilbinError
-from soilbin.experiments.packing import PackingTestConfig
-from soilbin.experiments.repose import parse_model
 from soilbin.studies.spec import short_hash
 from soilbin.studies.store import ResultsStore
 

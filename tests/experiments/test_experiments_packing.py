@@ -4,14 +4,15 @@ import pytest
 from typer.testing import CliRunner
 
 from soilbin.cli import app, main
-from soilbin.config import SoilConfig
-from soilbin.errors import InputError
-from soilbin.experiments.packing import (
+from soilbin.config import (
     PackingScenario,
     PackingTestConfig,
-    run_packing_test,
+    SoilConfig,
+    load_model_file,
+    parse_model,
 )
-from soilbin.experiments.repose import load_model_file, parse_model
+from soilbin.errors import InputError
+from soilbin.experiments.packing import run_packing_test
 
 CI_SCENARIO = "examples/calibration/packing_ci.toml"
 

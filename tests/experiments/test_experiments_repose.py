@@ -4,18 +4,17 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from soilbin.analysis.pile import find_connected_pile, measure_pile
 from soilbin.cli import app, main
-from soilbin.config import SoilConfig
-from soilbin.errors import InputError
-from soilbin.experiments.repose import (
+from soilbin.config import (
     ReposeScenario,
     ReposeTestConfig,
-    find_connected_pile,
+    SoilConfig,
     load_model_file,
-    measure_pile,
     parse_model,
-    run_lifting_cylinder,
 )
+from soilbin.errors import InputError
+from soilbin.experiments.repose import run_lifting_cylinder
 
 CI_SCENARIO = "examples/calibration/repose_ci.toml"
 

@@ -1,4 +1,4 @@
-"""Plain matplotlib figures of one pass's results; each writes a PNG to ``path``.
+"""Plain matplotlib figures of one pass's (and one pile's) results; each writes a PNG to ``path``.
 
 Uses ``matplotlib.figure.Figure`` directly (no pyplot state), so it is safe in workers.
 Axes are labelled in mm and N, the units the field reads.
@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 
 from soilbin.analysis.draft import DraftResult
 from soilbin.analysis.lattice import FurrowBoundary, HeatMap
+from soilbin.analysis.pile import PileMeasure
 from soilbin.analysis.surface import SurfaceMetrics
 
 
@@ -154,6 +155,65 @@ def plot_layer_distribution(fractions, layer_edges, path, *, labels=None) -> Pat
     ax.set(xlabel="depth layer", ylabel="share of disturbed particles (%)")
     if len(series) > 1:
         ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_pile(
+    position, radius, pile: PileMeasure, path, cap_radius: float, cap_depth: float
+) -> Path:
+    """Side view of a lifting-cylinder pile: the particles in a central slab (x–z), the cap
+    (inner radius *cap_radius*, depth *cap_depth*, m), the surface profile and the fitted
+    flank line; written to *path* (PNG).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from soilbin.analysis.pile import measure_pile
+    >>> x, r = np.array([[0, 0, 0.004], [0.008, 0, 0.004]]), np.full(2, 0.004)
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "pile.png"
+    >>> plot_pile(x, r, measure_pile(x, r), out, 0.05, 0.028).exists()
+    True
+    """
+    from matplotlib.collections import EllipseCollection
+
+    x, y, z = np.asarray(position).T
+    radius = np.asarray(radius)
+    slab = np.abs(y) <= 2.0 * float(radius.mean())
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.subplots()
+    mm = 1e3
+    ax.add_collection(
+        EllipseCollection(
+            2 * radius[slab] * mm,
+            2 * radius[slab] * mm,
+            0.0,
+            units="xy",
+            offsets=np.c_[x[slab], z[slab]] * mm,
+            offset_transform=ax.transData,
+            facecolors="#b08850",
+            edgecolors="#5a4020",
+            linewidths=0.4,
+        )
+    )
+    for side in (-1, 1):
+        ax.plot([side * cap_radius * mm] * 2, [0, cap_depth * mm], color="k", lw=2)
+    ax.axhline(0.0, color="k", lw=1)
+    pr = np.array(pile.profile_radius) * mm
+    ph = np.array(pile.profile_height) * mm
+    ax.plot(np.r_[-pr[::-1], pr], np.r_[ph[::-1], ph], "b.-", lw=1, label="surface profile")
+    if pile.cone_formed:
+        rr = np.linspace(0.0, cap_radius, 20)
+        line = (pile.fit_intercept + pile.fit_slope * rr) * mm
+        ax.plot(rr * mm, line, "r--", label=f"angle of repose {pile.angle_of_repose_deg:.1f}°")
+    height = pile.pile_height * mm
+    ax.axhline(height, color="g", ls=":", label=f"pile height {height:.1f} mm")
+    span = max(2.0 * cap_radius, float(np.abs(x).max() + radius.max())) * mm
+    ax.set_xlim(-span, span)
+    ax.set_ylim(-2, max(pile.pile_height * 1.6, cap_depth * 2) * mm)
+    ax.set_aspect("equal")
+    ax.set(xlabel="x (mm)", ylabel="z (mm)")
+    ax.set_title("Lifting-cylinder pile, side view (|y| ≤ 1 diameter)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
     return _save(fig, path)
 
 

@@ -48,10 +48,14 @@ from pydantic import Field, field_validator, model_validator
 from soilbin.calibration.doe import face_centred_ccd
 from soilbin.calibration.rsm import fit_response_surface, optimize_to_target
 from soilbin.calibration.virtual_tests import done_virtual_tests, run_virtual_tests, virtual_test
-from soilbin.config import SoilConfig
+from soilbin.config import (
+    PackingTestConfig,
+    ReposeTestConfig,
+    SoilConfig,
+    _Model,
+    load_model_file,
+)
 from soilbin.errors import InputError
-from soilbin.experiments.packing import PackingTestConfig
-from soilbin.experiments.repose import ReposeTestConfig, _Model, load_model_file
 from soilbin.io.runfolder import plain_json, write_json, write_text_atomically
 
 RESPONSE = "bulk_density"

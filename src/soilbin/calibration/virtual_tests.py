@@ -16,10 +16,8 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from soilbin.config import SoilConfig
+from soilbin.config import PackingTestConfig, ReposeTestConfig, SoilConfig
 from soilbin.errors import InputError, SoilbinError
-from soilbin.experiments.packing import PackingTestConfig
-from soilbin.experiments.repose import ReposeTestConfig
 from soilbin.studies.runner import SYNCHRONOUS, run_study
 from soilbin.studies.spec import scenario_study, short_hash
 from soilbin.studies.store import ResultsStore

@@ -25,7 +25,7 @@ def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
         ),
     ) -> None:
         from soilbin import preflight
-        from soilbin.experiments.repose import load_model_file
+        from soilbin.config import load_model_file
 
         model, check, run = parts()
         config = load_model_file(model, scenario, settings)
@@ -35,7 +35,8 @@ def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
 
 
 def _repose_parts():
-    from soilbin.experiments.repose import ReposeScenario, run_repose_scenario
+    from soilbin.config import ReposeScenario
+    from soilbin.experiments.repose import run_repose_scenario
     from soilbin.preflight import check_repose
 
     return ReposeScenario, check_repose, run_repose_scenario
@@ -51,7 +52,8 @@ def _repose(folder: Path, result) -> str:
 
 
 def _packing_parts():
-    from soilbin.experiments.packing import PackingScenario, run_packing_scenario
+    from soilbin.config import PackingScenario
+    from soilbin.experiments.packing import run_packing_scenario
     from soilbin.preflight import check_packing
 
     return PackingScenario, check_packing, run_packing_scenario

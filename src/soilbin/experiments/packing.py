@@ -13,12 +13,13 @@ makes small, fast packing tests meaningful for trends and response surfaces.
 
 Walls: the control volume (:func:`~soilbin.experiments.bed.control_volume`) is the middle half
 of the container in x and y and stays three diameters clear of floor and surface. Wall-induced
-layering decays within 2–3 diameters, so with a container at least ``MIN_WIDTH_IN_DIAMETERS``
-diameters wide the control volume starts ≥ 3 diameters from every side wall; the bias this
-leaves is measured by comparing two container sizes (benchmarks/CALIBRATION.md).
+layering decays within 2–3 diameters, so with a container at least
+``soilbin.config.MIN_WIDTH_IN_DIAMETERS`` diameters wide the control volume starts ≥ 3
+diameters from every side wall; the bias this leaves is measured by comparing two container
+sizes (benchmarks/CALIBRATION.md).
 
 Scenario files are TOML with a ``[soil]`` table (:class:`~soilbin.config.SoilConfig`) and a
-``[test]`` table (:class:`PackingTestConfig`).
+``[test]`` table (:class:`~soilbin.config.PackingTestConfig`).
 """
 
 from __future__ import annotations
@@ -27,65 +28,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pydantic import Field, ValidationError, model_validator
-
-from soilbin.config import BedConfig, FillConfig, SoilConfig, _Model
-from soilbin.errors import InputError
-
-#: Smallest container side, in particle diameters: the control volume (the middle half) then
-#: starts three diameters from the side walls.
-MIN_WIDTH_IN_DIAMETERS = 12.0
-
-
-class PackingTestConfig(FillConfig):
-    """Container and preparation protocol of the packing test (SI units).
-
-    Defaults: a 0.2 × 0.2 m container of 8 mm particles trimmed to the bin's 0.25 m depth after
-    the paper's 0.9 m tall fill.
-    """
-
-    container_length: float = Field(0.2, gt=0, description="m")
-    container_width: float = Field(0.2, gt=0, description="m")
-
-    @model_validator(mode="after")
-    def _check(self):
-        smallest = MIN_WIDTH_IN_DIAMETERS * self.particle_diameter
-        for name in ("container_length", "container_width"):
-            if getattr(self, name) < smallest:
-                raise InputError(
-                    f"test.{name}",
-                    getattr(self, name),
-                    f">= {MIN_WIDTH_IN_DIAMETERS:g} particle diameters ({smallest:.4g} m) so "
-                    "that the side walls do not bias the control volume",
-                )
-        try:
-            self.bed_config()
-        except ValidationError as exc:
-            original = exc.errors()[0].get("ctx", {}).get("error")
-            if isinstance(original, InputError):
-                name = original.field.replace("bed.", "test.", 1)
-                raise InputError(name, original.value, original.allowed) from None
-            raise
-        return self
-
-    def bed_config(self) -> BedConfig:
-        """The :class:`~soilbin.config.BedConfig` of this container (same protocol options).
-
-        Examples
-        --------
-        >>> PackingTestConfig().bed_config().length
-        0.2
-        """
-        fill = self.model_dump(include=set(FillConfig.model_fields))
-        return BedConfig(length=self.container_length, width=self.container_width, **fill)
-
-
-class PackingScenario(_Model):
-    """A packing-density scenario: the soil and the test."""
-
-    name: str = "packing"
-    soil: SoilConfig = SoilConfig()
-    test: PackingTestConfig = PackingTestConfig()
+from soilbin.config import PackingScenario, PackingTestConfig, SoilConfig
 
 
 @dataclass

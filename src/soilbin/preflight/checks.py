@@ -462,7 +462,7 @@ def check_repose(scenario, threads: int | None = None, memory_limit: float | Non
 
     Parameters
     ----------
-    scenario : soilbin.experiments.repose.ReposeScenario
+    scenario : soilbin.config.ReposeScenario
     threads : int, optional
         Engine threads (default: every core).
     memory_limit : float, optional
@@ -472,7 +472,7 @@ def check_repose(scenario, threads: int | None = None, memory_limit: float | Non
 
     Examples
     --------
-    >>> from soilbin.experiments.repose import ReposeScenario
+    >>> from soilbin.config import ReposeScenario
     >>> check_repose(ReposeScenario(), threads=1).particles_filled > 1000
     True
     """
@@ -530,13 +530,13 @@ def check_packing(scenario, threads: int | None = None, memory_limit: float | No
 
     Parameters
     ----------
-    scenario : soilbin.experiments.packing.PackingScenario
+    scenario : soilbin.config.PackingScenario
     threads, memory_limit, prefix
         As for :func:`check_repose` (the prefix is ``packing.`` in a calibration).
 
     Examples
     --------
-    >>> from soilbin.experiments.packing import PackingScenario
+    >>> from soilbin.config import PackingScenario
     >>> check_packing(PackingScenario(), threads=1).particles_kept > 1000
     True
     """
@@ -582,8 +582,7 @@ def check_calibration(config, workers: int | None = None,
     2
     """
     from soilbin.calibration.doe import face_centred_ccd
-    from soilbin.experiments.packing import PackingScenario
-    from soilbin.experiments.repose import ReposeScenario
+    from soilbin.config import PackingScenario, ReposeScenario
 
     check_finite(config.model_dump())
     n_workers = int(workers or config.workers or engine_threads(None))
