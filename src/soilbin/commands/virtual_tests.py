@@ -36,10 +36,10 @@ def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
 
 def _repose_parts():
     from soilbin.config import ReposeScenario
-    from soilbin.experiments.repose import run_repose_scenario
+    from soilbin.experiments.virtual_test import run_virtual_test
     from soilbin.preflight import check_repose
 
-    return ReposeScenario, check_repose, run_repose_scenario
+    return ReposeScenario, check_repose, run_virtual_test
 
 
 def _repose(folder: Path, result) -> str:
@@ -53,10 +53,10 @@ def _repose(folder: Path, result) -> str:
 
 def _packing_parts():
     from soilbin.config import PackingScenario
-    from soilbin.experiments.packing import run_packing_scenario
+    from soilbin.experiments.virtual_test import run_virtual_test
     from soilbin.preflight import check_packing
 
-    return PackingScenario, check_packing, run_packing_scenario
+    return PackingScenario, check_packing, run_virtual_test
 
 
 def _packing(folder: Path, r) -> str:

@@ -26,9 +26,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
-from soilbin.config import PackingScenario, PackingTestConfig, SoilConfig
+from soilbin.config import PackingTestConfig, SoilConfig
 
 
 @dataclass
@@ -124,21 +123,3 @@ def run_packing_test(
         wall_time=time.perf_counter() - start, protocol=report["protocol"],
         stages=report["stages"],
     )  # fmt: skip
-
-
-def run_packing_scenario(
-    scenario: PackingScenario,
-    out_dir: str | Path,
-    source: str | Path | None = None,
-    threads: int | None = None,
-    progress: bool | None = None,
-    overwrite: bool = False,
-) -> tuple[Path, PackingResult]:
-    """Run a packing scenario into a run folder: ``scenario.toml`` (a copy of *source* when
-    given), ``metrics.json`` and ``packing.json``; the folder appears only when complete."""
-    from soilbin.io.runfolder import run_test_in_folder
-
-    def run(folder: Path) -> PackingResult:
-        return run_packing_test(scenario.test, scenario.soil, threads, progress)
-
-    return run_test_in_folder(scenario, run, "packing.json", out_dir, source, overwrite)

@@ -215,40 +215,22 @@ def run_lifting_cylinder(
     return final, result
 
 
-def run_repose_scenario(
-    scenario: ReposeScenario,
-    out_dir: str | Path,
-    source: str | Path | None = None,
-    threads: int | None = None,
-    progress: bool | None = None,
-    overwrite: bool = False,
-) -> tuple[Path, ReposeResult]:
-    """Run a lifting-cylinder scenario into a run folder.
-
-    The folder holds ``scenario.toml`` (a copy of *source* when given), ``metrics.json``,
-    ``pile.json`` (the full measure and profile), ``particles.csv`` (the pile at rest) and
-    ``figures/pile.png``; it appears only when complete.
-    """
+def write_pile_test(
+    scenario: ReposeScenario, folder: Path, threads: int | None = None, progress: bool | None = None
+) -> ReposeResult:
+    """Run the lifting-cylinder test of *scenario* and write into *folder* the pile at rest
+    (``particles.csv``: x, y, z, radius in m) and its side view (``figures/pile.png``); the
+    step :func:`soilbin.experiments.virtual_test.run_virtual_test` runs in a run folder."""
     import pandas as pd
 
     from soilbin.analysis.figures import plot_pile
-    from soilbin.io.runfolder import run_test_in_folder
 
-    def run(folder: Path) -> ReposeResult:
-        final, result = run_lifting_cylinder(scenario.test, scenario.soil, threads, progress)
-        table = pd.DataFrame(
-            {"x": final.position[:, 0], "y": final.position[:, 1], "z": final.position[:, 2],
-             "radius": final.radius}
-        )  # fmt: skip
-        table.to_csv(folder / "particles.csv", index=False)
-        plot_pile(
-            final.position,
-            final.radius,
-            result.pile,
-            folder / "figures" / "pile.png",
-            0.5 * scenario.test.cap_inner_diameter,
-            scenario.test.cap_depth,
-        )
-        return result
-
-    return run_test_in_folder(scenario, run, "pile.json", out_dir, source, overwrite)
+    final, result = run_lifting_cylinder(scenario.test, scenario.soil, threads, progress)
+    x, y, z = final.position.T
+    pd.DataFrame({"x": x, "y": y, "z": z, "radius": final.radius}).to_csv(
+        folder / "particles.csv", index=False
+    )
+    r_cap = 0.5 * scenario.test.cap_inner_diameter
+    figure = folder / "figures" / "pile.png"
+    plot_pile(final.position, final.radius, result.pile, figure, r_cap, scenario.test.cap_depth)
+    return result
