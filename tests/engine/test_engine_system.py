@@ -163,6 +163,23 @@ def test_seeded_runs_are_bitwise_identical_whatever_the_threads():
     )
 
 
+def test_each_simulation_steps_on_its_own_thread_count_and_leaves_the_process_s_alone():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs two Numba threads")
+    before = numba.get_num_threads()
+    one, two = _small_run(1), _small_run(2)
+    assert numba.get_num_threads() == before  # neither constructor nor run changed it
+    seen = []
+    for sim in (one, two, one):
+        sim.add_recorder(lambda s: seen.append(numba.get_num_threads()), sim.dt)
+        sim.step()
+        sim.recorders.clear()
+    assert seen == [1, 2, 1]
+    assert numba.get_num_threads() == before
+
+
 def test_neighbour_capacity_overflow_raises_naming_the_capacity():
     g = np.arange(4) * 0.0079
     x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)

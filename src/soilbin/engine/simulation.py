@@ -11,6 +11,8 @@ anything looks at the particles: recorders, events, run conditions, the end of t
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import sys
 import time as _time
@@ -59,6 +61,41 @@ class GeometryForceSeries:
             out[name] = vals[:, k, :]
             out[f"{name}.position"] = pos[:, k, :]
         return out
+
+
+@contextlib.contextmanager
+def numba_threads(threads: int):
+    """Within the block, Numba's parallel kernels called from this thread use *threads*
+    threads; the count before is restored after it (Numba's count is per calling thread).
+
+    Examples
+    --------
+    >>> before = numba.get_num_threads()
+    >>> with numba_threads(1):
+    ...     numba.get_num_threads()
+    1
+    >>> numba.get_num_threads() == before
+    True
+    """
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
+def on_own_threads(method):
+    """Decorate a :class:`SimulationBase` method that runs kernels: it runs them on the
+    simulation's own thread count (:func:`numba_threads`), whatever other simulations in the
+    process use."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with numba_threads(self.threads):
+            return method(self, *args, **kwargs)
+
+    return wrapper
 
 
 class SimulationBase:
@@ -112,25 +149,25 @@ class SimulationBase:
                     "particles.position", f"{int(outside.sum())} particles outside the domain",
                     f"inside {lo.tolist()}..{hi.tolist()}",
                 )  # fmt: skip
-        numba.set_num_threads(self.threads)
-        self.time_step = choose_time_step(
-            particles.radius, particles.mass, particles.material,
-            list(self.geometry.material_index), materials, dt, steps_per_contact_period,
-        )  # fmt: skip
-        self.dt = self.time_step.dt
-        self.neighbors = self._neighbor_list(neighbor_capacity, skin)
-        self.time = 0.0
-        self.steps = 0
-        self.drag = 0.0  # background viscous drag, 1/s: preparation only (see integrate)
-        self.freezing = None  # far-field freezing settings (see freeze)
-        self.lost_particles = 0
-        self.recorders: list[tuple[int, Callable]] = []
-        self.events: list[tuple[float, Callable]] = []
-        self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
-        self._kick_pending = False  # the last step's closing half kick is still to apply
-        self._set_up_backend(n_mat)
-        self._load_particles(particles)
-        self._first_forces()
+        with numba_threads(self.threads):  # this simulation's count, not the process's
+            self.time_step = choose_time_step(
+                particles.radius, particles.mass, particles.material,
+                list(self.geometry.material_index), materials, dt, steps_per_contact_period,
+            )  # fmt: skip
+            self.dt = self.time_step.dt
+            self.neighbors = self._neighbor_list(neighbor_capacity, skin)
+            self.time = 0.0
+            self.steps = 0
+            self.drag = 0.0  # background viscous drag, 1/s: preparation only (see integrate)
+            self.freezing = None  # far-field freezing settings (see freeze)
+            self.lost_particles = 0
+            self.recorders: list[tuple[int, Callable]] = []
+            self.events: list[tuple[float, Callable]] = []
+            self.timings = {"neighbors": 0.0, "pairs": 0.0, "geometry": 0.0, "integrate": 0.0}
+            self._kick_pending = False  # the last step's closing half kick is still to apply
+            self._set_up_backend(n_mat)
+            self._load_particles(particles)
+            self._first_forces()
 
     def _check_backend(self) -> None:
         """Refuse to start where the backend cannot run (the CPU always can)."""
@@ -166,6 +203,7 @@ class SimulationBase:
         target = np.broadcast_to(np.asarray(velocity, float), (self.n, 3))
         return select, target
 
+    @on_own_threads
     def synchronize(self) -> None:
         """Apply a deferred closing half kick, so velocities are those at :attr:`time`."""
         if self._kick_pending:
@@ -189,6 +227,7 @@ class SimulationBase:
         """Velocity factor per half kick of the background drag (1.0 without it)."""
         return math.exp(-0.5 * self.drag * self.dt) if self.drag > 0.0 else 1.0
 
+    @on_own_threads
     def step(self) -> None:
         """Advance one time step."""
         self._advance()
@@ -271,6 +310,7 @@ class SimulationBase:
             raise InputError("duration", duration, ">= 0")
         self.run_until(None, duration, progress=progress, label=label, span=span)
 
+    @on_own_threads
     def run_until(
         self,
         condition: Callable | None,
@@ -404,6 +444,7 @@ class Simulation(SimulationBase):
             source = np.full(n, -1, np.int64)
         self._rebuild(source)
 
+    @on_own_threads
     def contact_statistics(self) -> tuple[np.ndarray, np.ndarray]:
         """Each particle's deepest overlap δ/min(R_i, R_j) and its number of particle
         contacts, in the engine's order (:func:`soilbin.engine.diagnostics.contact_statistics`).
@@ -430,6 +471,7 @@ class Simulation(SimulationBase):
         """Number of particles."""
         return len(self._p["radius"])
 
+    @on_own_threads
     def delete_particles(self, mask: np.ndarray) -> int:
         """Remove the particles where *mask* is True; return how many were removed.
 
@@ -542,6 +584,7 @@ class Simulation(SimulationBase):
         self._rebuild(np.arange(self.n, dtype=np.int64), keep_forces)
 
     # ----------------------------------------------------------------- freezing
+    @on_own_threads
     def freeze(self, settings: Freezing) -> int:
         """Freeze every particle farther than ``settings.wake_distance`` from the watched
         geometries (see :mod:`soilbin.engine.freezing`); return how many were frozen."""
@@ -557,6 +600,7 @@ class Simulation(SimulationBase):
         self._frozen_version += 1
         return int(frozen.sum())
 
+    @on_own_threads
     def unfreeze(self) -> None:
         """Wake every particle and stop freezing."""
         self.freezing = None
@@ -608,6 +652,7 @@ class Simulation(SimulationBase):
         out.update(self.geometry.arrays())
         return out
 
+    @on_own_threads
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         """Restore a state saved with :meth:`state_arrays` and :meth:`state_meta` into a
         simulation built with the same scene; the continued run reproduces the original.
