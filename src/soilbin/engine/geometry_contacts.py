@@ -31,6 +31,12 @@ import logging
 import numpy as np
 
 from soilbin.engine.geometry_kernels import (
+    GeometryHistory,
+    GeometryMotion,
+    LawChoices,
+    PairLaw,
+    Shapes,
+    SoilArrays,
     build_triangle_grid,
     geometry_forces,
     near_geometry,
@@ -226,21 +232,24 @@ class GeometryContacts:
         if self.near is None or self._moved_too_far(placement):
             self._find_near(p, placement, normal)
         mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement, normal)
+        soil = SoilArrays(p["active"], p["position"], p["velocity"], p["angular_velocity"],
+                          p["radius"], p["mass"], p["material"], p["force"], p["torque"],
+                          p["rolling"])  # fmt: skip
+        shapes = Shapes(*planes, *cylinders, *meshes)
+        motion = GeometryMotion(mat, vel, omega, center)
+        law = PairLaw(*(tables[name] for name in PairLaw._fields))
+        choices = LawChoices(options.cohesion_code, options.normal_dashpot,
+                             options.limits_use_net_force, options.tangential_mindlin,
+                             options.rolling_spring, options.rolling_damping)  # fmt: skip
         rows = len(self.near)
         overflow = np.zeros(rows, np.int64)
         todo = np.arange(rows, dtype=np.int64)
         while len(todo):
             contrib = self._contributions(rows)
-            skipped = geometry_forces(
-                todo, self.near, p["active"], p["position"], p["velocity"], p["angular_velocity"],
-                p["radius"], p["mass"], p["material"], p["force"], p["torque"], p["rolling"],
-                self.key, self.delta0, self.spring, self.count, contrib, overflow, *planes,
-                *cylinders, *meshes, mat, vel, omega, center, tables["k1_per_radius"],
-                tables["inv_e2"], tables["kt_factor"], tables["damping"], tables["mu_s"],
-                tables["mu_r"], tables["cohesion"], tables["g_star"], dt, options.cohesion_code,
-                options.normal_dashpot, options.limits_use_net_force, options.rolling_spring,
-                options.tangential_mindlin, options.rolling_damping,
-            )  # fmt: skip
+            history = GeometryHistory(self.key, self.delta0, self.spring, self.count, contrib,
+                                      overflow)  # fmt: skip
+            skipped = geometry_forces(todo, self.near, soil, history, shapes, motion, law,
+                                      choices, dt)  # fmt: skip
             if not skipped:
                 break
             self._widen(int(overflow.max()))

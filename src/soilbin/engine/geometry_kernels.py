@@ -23,6 +23,7 @@ edge/vertex contacts act only on centres in front of the face.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -39,6 +40,84 @@ KEY_PLANE = 0
 KEY_CYLINDER = 1 << 40
 KEY_TRIANGLE = 2 << 40
 COS_SAME_FACE = 0.9999  # normals within 0.8°: the same plane of a mesh
+
+
+class SoilArrays(NamedTuple):
+    """The particle arrays a geometry contact reads and adds to (engine order, SI units)."""
+
+    active: np.ndarray  #: (N,) bool: False for a frozen particle (skipped)
+    position: np.ndarray  #: (N, 3) m
+    velocity: np.ndarray  #: (N, 3) m/s
+    angular_velocity: np.ndarray  #: (N, 3) rad/s
+    radius: np.ndarray  #: (N,) m
+    mass: np.ndarray  #: (N,) kg
+    material: np.ndarray  #: (N,) material index
+    force: np.ndarray  #: (N, 3) N, added to
+    torque: np.ndarray  #: (N, 3) N·m, added to
+    rolling: np.ndarray  #: (N,) N·m: type A rolling-torque magnitude, added to
+
+
+class GeometryHistory(NamedTuple):
+    """The near particles' geometry contacts: row k belongs to particle ``near[k]``."""
+
+    key: np.ndarray  #: (K, S) contact keys (KEY_PLANE/KEY_CYLINDER/KEY_TRIANGLE + index)
+    delta0: np.ndarray  #: (K, S) m: plastic overlap
+    spring: np.ndarray  #: (K, S, W): tangential spring (m) and type C rolling moment (N·m)
+    count: np.ndarray  #: (K,) slots held
+    contrib: np.ndarray  #: (K, S, 7) out: each slot's load on its geometry and its index
+    overflow: np.ndarray  #: (K,) out: slots a particle needs that did not fit (0: none)
+
+
+class Shapes(NamedTuple):
+    """Where the geometries are this step (m) and which geometry each piece belongs to."""
+
+    plane_point: np.ndarray  #: (P, 3)
+    plane_normal: np.ndarray  #: (P, 3) unit, into the soil
+    plane_geometry: np.ndarray  #: (P,)
+    cylinder_base: np.ndarray  #: (C, 3)
+    cylinder_axis: np.ndarray  #: (C, 3) unit
+    cylinder_radius: np.ndarray  #: (C,)
+    cylinder_length: np.ndarray  #: (C,)
+    cylinder_geometry: np.ndarray  #: (C,)
+    triangles: np.ndarray  #: (T, 3, 3)
+    triangle_normal: np.ndarray  #: (T, 3) unit, outward
+    triangle_geometry: np.ndarray  #: (T,)
+    candidate_start: np.ndarray  #: (K + 1,) CSR start of each near particle's triangles
+    candidate_triangles: np.ndarray  #: the candidate triangles (:func:`near_triangles`)
+
+
+class GeometryMotion(NamedTuple):
+    """Each geometry's material and rigid motion this step."""
+
+    material: np.ndarray  #: (G,) material index
+    velocity: np.ndarray  #: (G, 3) m/s of the reference point
+    angular_velocity: np.ndarray  #: (G, 3) rad/s
+    center: np.ndarray  #: (G, 3) m: the reference point
+
+
+class PairLaw(NamedTuple):
+    """The contact law's parameters by material pair, (M, M) each
+    (:meth:`soilbin.materials.MaterialTable.pair_arrays`)."""
+
+    k1_per_radius: np.ndarray  #: Pa: K1 / R*
+    inv_e2: np.ndarray  #: 1/e²: K2 / K1
+    kt_factor: np.ndarray  #: tangential stiffness over K1
+    damping: np.ndarray  #: damping factor
+    mu_s: np.ndarray  #: static friction
+    mu_r: np.ndarray  #: rolling friction
+    cohesion: np.ndarray  #: J/m³: cohesion or adhesion energy density
+    g_star: np.ndarray  #: Pa: the Mindlin spring's effective shear modulus
+
+
+class LawChoices(NamedTuple):
+    """The switchable points of the contact model (:class:`~soilbin.engine.ContactOptions`)."""
+
+    cohesion_code: int
+    normal_dashpot: bool
+    net_force_limits: bool
+    tangential_mindlin: bool
+    rolling_spring: bool
+    rolling_damping: float
 
 
 @njit(cache=True, inline="always")
@@ -302,8 +381,8 @@ def _geometry_contact(
     """Contact *s* of the buffers between particle *i* (radius *ri*, m) and geometry *g*: its
     history from history row *row* (*count* slots held), its force and torque added to the
     particle, its new history into slot *kept* of ``nkey``, ``nd0``, ``nxi``. *pair*: the
-    material pair's ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``; *model*:
-    ``(coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)``. Returns the
+    material pair's ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``; *model*: a
+    :class:`LawChoices`. Returns the
     force on the particle (N) and the torque on the geometry about its reference point (N·m).
     """
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = pair
@@ -386,15 +465,7 @@ def _geometry_contact(
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
-def geometry_forces(
-    todo, near, active, x, v, w, radius, mass, material, force, torque, mroll, wkey, wd0, wxi,
-    wcount, contrib, overflow,
-    plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
-    tri, tri_normal, tri_geom, tri_start, tri_items,
-    geom_mat, geom_vel, geom_omega, geom_center,
-    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star, dt, coh_version, dashpot, use_net,
-    rolling_spring, mindlin, rolling_damping,
-):  # fmt: skip
+def geometry_forces(todo, near, soil, history, shapes, motion, law, choices, dt):
     """Add particle–geometry forces of the near particles at positions *todo* in ``near``.
 
     Only particles listed in ``near`` (those that may touch some geometry, see
@@ -409,14 +480,23 @@ def geometry_forces(
     untouched — no force, no history — and ``overflow[k]`` is set to the slots it needs, so the
     caller can widen the slots and process it again. Returns the number of such particles.
     A frozen particle (``active`` 0) is skipped, its history kept.
+
+    *soil*, *history*, *shapes*, *motion*, *law* and *choices* are a :class:`SoilArrays`,
+    :class:`GeometryHistory`, :class:`Shapes`, :class:`GeometryMotion`, :class:`PairLaw` and
+    :class:`LawChoices`; *dt* is the time step, s.
     """
+    active, x, v, w, radius, mass, material, force, torque, mroll = soil
+    wkey, wd0, wxi, wcount, contrib, overflow = history
+    (plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
+     tri, tri_normal, tri_geom, tri_start, tri_items) = shapes  # fmt: skip
+    geom_mat, geom_vel, geom_omega, geom_center = motion
+    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = law
     n = todo.shape[0]
     cap = wkey.shape[1]
     bcap = 2 * cap
     nchunks = max(1, min(64, n // 64))
     size = (n + nchunks - 1) // nchunks
     skipped = np.zeros(nchunks, np.int64)
-    model = (coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)
     for c in prange(nchunks):
         bkey = np.empty(bcap, np.int64)
         bg = np.empty(bcap, np.int64)
@@ -457,7 +537,7 @@ def geometry_forces(
                 fx, fy, fz, tgx, tgy, tgz = _geometry_contact(
                     s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, idx,
                     wcount[idx], v, w, mass, force, torque, mroll, geom_vel, geom_omega,
-                    geom_center, pair, dt, model,
+                    geom_center, pair, dt, choices,
                 )  # fmt: skip
                 _record_load(contrib, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
                 kept += 1
