@@ -7,6 +7,7 @@ from soilbin.benchmark import tiled_bed
 from soilbin.cli import main
 from soilbin.config import dump_toml, parse_scenario
 from soilbin.engine import Particles
+from soilbin.errors import InputError
 from soilbin.experiments.comparison import compare_tools
 from soilbin.report.comparison import write_comparison_report
 
@@ -99,3 +100,12 @@ def test_scenario_chooses_the_rolling_model_and_refuses_an_unknown_one():
     assert soil.contact_options().rolling_spring
     with pytest.raises(InputError, match=r"bed\.soil\.rolling_model"):
         parse_scenario({"bed": {"soil": {"rolling_model": "B"}}})
+
+
+def test_a_tool_the_tool_table_refuses_is_named_before_any_bed_is_made(tmp_path):
+    scenario = parse_scenario({"bed": {"depth": 0.05}, "tool": {"depth": 0.03}})
+    tools = {"conventional": {"kind": "conventional"}, "plate": {"kind": "mesh"}}
+    with pytest.raises(InputError) as caught:
+        compare_tools(scenario, tools, tmp_path / "cmp", baseline="conventional", progress=False)
+    assert caught.value.field == "tools.plate.mesh_file"
+    assert not (tmp_path / "cmp").exists()

@@ -5,13 +5,15 @@ the other rows' differences relative to the bioinspired shank)."""
 
 from __future__ import annotations
 
+import copy
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from soilbin.config import Scenario
+from soilbin.config import Scenario, parent_table, parse_scenario
+from soilbin.errors import InputError
 from soilbin.experiments.bed import BED_FILE, PREPARATION_FILE, load_bed, prepare_bed, save_bed
 from soilbin.experiments.subsoiling import run_subsoiling
 from soilbin.io.runfolder import is_complete, read_metrics
@@ -60,6 +62,44 @@ class Comparison:
         return pd.DataFrame(rows)
 
 
+def tool_scenarios(scenario: Scenario, tools: dict[str, dict]) -> dict[str, Scenario]:
+    """The scenario of each tool of *tools* (name → ``tool`` keys to change, dotted for nested
+    tables, e.g. ``"share.width"``): *scenario* with those keys set and named after the tool,
+    validated again as a whole, as a study's axes and ``--set`` are.
+
+    Raises
+    ------
+    soilbin.errors.InputError
+        Naming ``tools.NAME.KEY`` for a value the tool table does not allow.
+
+    Examples
+    --------
+    >>> from soilbin.config import parse_scenario
+    >>> base = parse_scenario({})
+    >>> tool_scenarios(base, {"conventional": {"kind": "conventional"}})["conventional"].tool.kind
+    'conventional'
+    >>> tool_scenarios(base, {"claw": {"shank_chord": 0.07}})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: tools.claw.shank_chord = 0.07 is not allowed: must be unset ...
+    """
+    out = {}
+    for name, overrides in tools.items():
+        data = scenario.model_dump()
+        data["name"] = name
+        for key, value in overrides.items():
+            path = ["tool", *str(key).split(".")]
+            parent_table(data, path, f"tools.{name}", key)[path[-1]] = copy.deepcopy(value)
+        try:
+            out[name] = parse_scenario(data)
+        except InputError as error:
+            field = error.field
+            if field.startswith("tool."):
+                field = f"tools.{name}.{field.removeprefix('tool.')}"
+            raise InputError(field, error.value, error.allowed) from None
+    return out
+
+
 def compare_tools(
     scenario: Scenario,
     tools: dict[str, dict],
@@ -74,6 +114,7 @@ def compare_tools(
     else prepared and saved there. Finished tool runs are reused, so an interrupted comparison
     resumes where it stopped.
     """
+    scenarios = tool_scenarios(scenario, tools)  # every tool checked before the bed is made
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     bed_path = Path(bed_file) if bed_file else out_dir / BED_FILE
@@ -87,10 +128,7 @@ def compare_tools(
         (out_dir / PREPARATION_FILE).unlink(missing_ok=True)
     bed_report = bed.report
     metrics, run_dirs = {}, {}
-    for name, overrides in tools.items():
-        tool_scenario = scenario.model_copy(
-            update={"tool": scenario.tool.model_copy(update=overrides), "name": name}
-        )
+    for name, tool_scenario in scenarios.items():
         run_dir = out_dir / name
         if not is_complete(run_dir):
             run_subsoiling(tool_scenario, bed, run_dir, progress=progress,
