@@ -3,9 +3,10 @@ with a shank driven through it at 1.34 m/s under the full contact law (HSCM + ta
 history + linear cohesion + rolling friction).
 
 The bed is built by tiling one settled block (prepared once with the ``tall-fill`` protocol,
-0.7 m trimmed to 0.25 m, and cached on disk) along x and y to the requested particle count,
-then relaxed briefly so the
-seams heal; the timed steps start with the tool entering the bed.
+the paper's 0.9 m fill trimmed to 0.25 m, and cached on disk) along x and y to the requested
+particle count, then relaxed briefly so the seams heal; the timed steps start with the tool
+entering the bed. (With type C rolling friction, the default, the tile's earlier 0.7 m fill
+settled to 0.240 m, below the trim, and a fresh machine could not build it.)
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from soilbin.errors import InputError
 from soilbin.experiments.bed import STEEL, load_bed, prepare_bed, save_bed
 
 TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, protocol="tall-fill",
-                 fill_height=0.7, settle_max_time=1.5, relax_time=0.05, seed=1)  # fmt: skip
+                 fill_height=0.9, settle_max_time=1.5, relax_time=0.05, seed=1)  # fmt: skip
 
 
 @dataclass
@@ -66,7 +67,7 @@ def _cache_dir() -> Path:
 
 def settled_tile(progress: bool | None = None) -> Particles:
     """The settled block the benchmark bed is tiled from (cached after the first call)."""
-    path = _cache_dir() / "benchmark_tile_v3.h5"
+    path = _cache_dir() / "benchmark_tile_v4.h5"
     if not path.is_file():
         save_bed(path, prepare_bed(TILE, progress=progress))
     tile = load_bed(path).particles

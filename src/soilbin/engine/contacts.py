@@ -29,6 +29,7 @@ from soilbin.engine.laws.rolling import (
     rolling_spring_torque,
 )
 from soilbin.engine.options import FASTMATH
+from soilbin.engine.records import PackedLaw, PairList, law_choices, soil_arrays
 
 BLOCK = 256  # contacts staged per law evaluation
 ROW = BLOCK + 8  # row stride of the staging buffer, padded so rows do not share cache sets
@@ -260,11 +261,15 @@ def _scatter(nb, S, at, hd0, hxi, force, torque, mroll, rolling_spring):
 
 
 @njit(parallel=True, cache=True)
-def _pair_phase(
-    phase, chunk, x, v, w, radius, mass, material, start, owner, nbr, hd0, hxi, force, torque,
-    mroll, parameters, n_mat, uniform, dt, coh_version, dashpot, use_net, rolling_spring,
-    mindlin, active, row_live, rolling_damping,
-):  # fmt: skip
+def _pair_phase(phase, chunk, soil, pairs, law, choices, dt):
+    """The pair forces of every other chunk of *chunk* list rows, from chunk *phase* (0 or 1):
+    chunks of one phase share no particle, so they run in parallel. *soil*, *pairs*, *law* and
+    *choices* are a :class:`~soilbin.engine.records.SoilArrays`, ``PairList``, ``PackedLaw``
+    and ``LawChoices``; *dt* the time step, s. Returns the contacts computed."""
+    active, x, v, w, radius, mass, material, force, torque, mroll = soil
+    start, owner, nbr, hd0, hxi, row_live = pairs
+    parameters, n_mat, uniform = law
+    coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping = choices
     n = x.shape[0]
     nchunks = (n + chunk - 1) // chunk
     ntasks = (nchunks - phase + 1) // 2
@@ -350,15 +355,12 @@ def pair_forces(sim_arrays, nl, tables, dt, options, threads, row_live=None) -> 
     material = p["material"]
     first = int(material.min())
     uniform = first * n_mat + first if first == int(material.max()) else -1
-    args = (
-        p["position"], p["velocity"], p["angular_velocity"], p["radius"], p["mass"], material,
-        nl.start, nl.owner, nl.nbr, nl.delta0, nl.spring, p["force"], p["torque"], p["rolling"],
-        parameters, n_mat, uniform, dt, options.cohesion_code, options.normal_dashpot,
-        options.limits_use_net_force, options.rolling_spring, options.tangential_mindlin,
-        p["active"], np.ones(n, np.bool_) if row_live is None else row_live,
-        options.rolling_damping,
-    )  # fmt: skip
-    contacts = _pair_phase(0, chunk, *args)
+    soil = soil_arrays(p)
+    live = np.ones(n, np.bool_) if row_live is None else row_live
+    pairs = PairList(nl.start, nl.owner, nl.nbr, nl.delta0, nl.spring, live)
+    law = PackedLaw(parameters, n_mat, uniform)
+    choices = law_choices(options)
+    contacts = _pair_phase(0, chunk, soil, pairs, law, choices, dt)
     if chunk < n:
-        contacts += _pair_phase(1, chunk, *args)
+        contacts += _pair_phase(1, chunk, soil, pairs, law, choices, dt)
     return int(contacts)

@@ -33,10 +33,8 @@ import numpy as np
 from soilbin.engine.geometry_kernels import (
     GeometryHistory,
     GeometryMotion,
-    LawChoices,
     PairLaw,
     Shapes,
-    SoilArrays,
     build_triangle_grid,
     geometry_forces,
     near_geometry,
@@ -45,6 +43,7 @@ from soilbin.engine.geometry_kernels import (
     triangle_normals,
 )
 from soilbin.engine.neighbors import widen_springs
+from soilbin.engine.records import law_choices, soil_arrays
 from soilbin.engine.walls import Cylinder, Plane, TriangleMesh
 from soilbin.errors import CapacityError, InputError
 
@@ -232,15 +231,11 @@ class GeometryContacts:
         if self.near is None or self._moved_too_far(placement):
             self._find_near(p, placement, normal)
         mat, vel, omega, center, planes, cylinders, meshes = self._arrays(t, placement, normal)
-        soil = SoilArrays(p["active"], p["position"], p["velocity"], p["angular_velocity"],
-                          p["radius"], p["mass"], p["material"], p["force"], p["torque"],
-                          p["rolling"])  # fmt: skip
+        soil = soil_arrays(p)
         shapes = Shapes(*planes, *cylinders, *meshes)
         motion = GeometryMotion(mat, vel, omega, center)
         law = PairLaw(*(tables[name] for name in PairLaw._fields))
-        choices = LawChoices(options.cohesion_code, options.normal_dashpot,
-                             options.limits_use_net_force, options.tangential_mindlin,
-                             options.rolling_spring, options.rolling_damping)  # fmt: skip
+        choices = law_choices(options)
         rows = len(self.near)
         overflow = np.zeros(rows, np.int64)
         todo = np.arange(rows, dtype=np.int64)

@@ -42,21 +42,6 @@ KEY_TRIANGLE = 2 << 40
 COS_SAME_FACE = 0.9999  # normals within 0.8°: the same plane of a mesh
 
 
-class SoilArrays(NamedTuple):
-    """The particle arrays a geometry contact reads and adds to (engine order, SI units)."""
-
-    active: np.ndarray  #: (N,) bool: False for a frozen particle (skipped)
-    position: np.ndarray  #: (N, 3) m
-    velocity: np.ndarray  #: (N, 3) m/s
-    angular_velocity: np.ndarray  #: (N, 3) rad/s
-    radius: np.ndarray  #: (N,) m
-    mass: np.ndarray  #: (N,) kg
-    material: np.ndarray  #: (N,) material index
-    force: np.ndarray  #: (N, 3) N, added to
-    torque: np.ndarray  #: (N, 3) N·m, added to
-    rolling: np.ndarray  #: (N,) N·m: type A rolling-torque magnitude, added to
-
-
 class GeometryHistory(NamedTuple):
     """The near particles' geometry contacts: row k belongs to particle ``near[k]``."""
 
@@ -107,17 +92,6 @@ class PairLaw(NamedTuple):
     mu_r: np.ndarray  #: rolling friction
     cohesion: np.ndarray  #: J/m³: cohesion or adhesion energy density
     g_star: np.ndarray  #: Pa: the Mindlin spring's effective shear modulus
-
-
-class LawChoices(NamedTuple):
-    """The switchable points of the contact model (:class:`~soilbin.engine.ContactOptions`)."""
-
-    cohesion_code: int
-    normal_dashpot: bool
-    net_force_limits: bool
-    tangential_mindlin: bool
-    rolling_spring: bool
-    rolling_damping: float
 
 
 @njit(cache=True, inline="always")
@@ -382,7 +356,7 @@ def _geometry_contact(
     history from history row *row* (*count* slots held), its force and torque added to the
     particle, its new history into slot *kept* of ``nkey``, ``nd0``, ``nxi``. *pair*: the
     material pair's ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``; *model*: a
-    :class:`LawChoices`. Returns the
+    :class:`~soilbin.engine.records.LawChoices`. Returns the
     force on the particle (N) and the torque on the geometry about its reference point (N·m).
     """
     k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = pair
@@ -481,9 +455,10 @@ def geometry_forces(todo, near, soil, history, shapes, motion, law, choices, dt)
     caller can widen the slots and process it again. Returns the number of such particles.
     A frozen particle (``active`` 0) is skipped, its history kept.
 
-    *soil*, *history*, *shapes*, *motion*, *law* and *choices* are a :class:`SoilArrays`,
-    :class:`GeometryHistory`, :class:`Shapes`, :class:`GeometryMotion`, :class:`PairLaw` and
-    :class:`LawChoices`; *dt* is the time step, s.
+    *soil*, *history*, *shapes*, *motion*, *law* and *choices* are a
+    :class:`~soilbin.engine.records.SoilArrays`, :class:`GeometryHistory`, :class:`Shapes`,
+    :class:`GeometryMotion`, :class:`PairLaw` and :class:`~soilbin.engine.records.LawChoices`;
+    *dt* is the time step, s.
     """
     active, x, v, w, radius, mass, material, force, torque, mroll = soil
     wkey, wd0, wxi, wcount, contrib, overflow = history
