@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.kinematics import contact_velocity, rolling_stiffness, torque_arm
 from soilbin.engine.laws.rolling import (
     rolling_damping_torque,
     rolling_inertia,
@@ -65,15 +66,14 @@ def _law_block(nb, S, dt, coh_version, dashpot, use_net, mindlin):
         mi = S[5 * ROW + b]
         mj = S[6 * ROW + b]
         m_star = mi * mj / (mi + mj)
-        ai = ri - 0.5 * delta
-        aj = rj - 0.5 * delta
-        # velocity of i relative to j at the contact point
-        sx = ai * S[10 * ROW + b] + aj * S[13 * ROW + b]
-        sy = ai * S[11 * ROW + b] + aj * S[14 * ROW + b]
-        sz = ai * S[12 * ROW + b] + aj * S[15 * ROW + b]
-        vcx = S[7 * ROW + b] + (sy * nz - sz * ny)
-        vcy = S[8 * ROW + b] + (sz * nx - sx * nz)
-        vcz = S[9 * ROW + b] + (sx * ny - sy * nx)
+        ai = torque_arm(ri, 0.5 * delta)
+        aj = torque_arm(rj, 0.5 * delta)
+        vcx, vcy, vcz = contact_velocity(
+            S[7 * ROW + b], S[8 * ROW + b], S[9 * ROW + b],
+            ai * S[10 * ROW + b] + aj * S[13 * ROW + b],
+            ai * S[11 * ROW + b] + aj * S[14 * ROW + b],
+            ai * S[12 * ROW + b] + aj * S[15 * ROW + b], nx, ny, nz,
+        )  # fmt: skip
         fnet, ftx, fty, ftz, d0n, xx, xy, xz, flim = soil_contact(
             delta, nx, ny, nz, vcx, vcy, vcz, S[16 * ROW + b], S[17 * ROW + b],
             S[18 * ROW + b], S[19 * ROW + b], r_star, m_star, 2.0 * r_star, S[20 * ROW + b],
@@ -103,7 +103,7 @@ def _rolling_block(nb, S, dt, eta):
     for b in range(nb):
         ri, rj, nx, ny, nz, _, r_star = _staged_pair(S, b)
         mu_r = S[25 * ROW + b]
-        kr = 2.25 * S[20 * ROW + b] * r_star * mu_r * mu_r * r_star * r_star
+        kr = rolling_stiffness(S[20 * ROW + b], r_star, mu_r)
         limit = S[OUT + 8 * ROW + b] * r_star
         wrx = S[10 * ROW + b] - S[13 * ROW + b]
         wry = S[11 * ROW + b] - S[14 * ROW + b]

@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.kinematics import contact_velocity, rolling_stiffness, torque_arm
 from soilbin.engine.laws.rolling import (
     rolling_damping_torque,
     rolling_inertia,
@@ -381,16 +382,15 @@ def _geometry_contact(
             break
     nx, ny, nz = bn[s, 0], bn[s, 1], bn[s, 2]
     delta = bd[s]
-    arm = ri - delta
+    arm = torque_arm(ri, delta)
     ox = bq[s, 0] - geom_center[g, 0]
     oy = bq[s, 1] - geom_center[g, 1]
     oz = bq[s, 2] - geom_center[g, 2]
     gvx = geom_vel[g, 0] + geom_omega[g, 1] * oz - geom_omega[g, 2] * oy
     gvy = geom_vel[g, 1] + geom_omega[g, 2] * ox - geom_omega[g, 0] * oz
     gvz = geom_vel[g, 2] + geom_omega[g, 0] * oy - geom_omega[g, 1] * ox
-    vcx = v[i, 0] + arm * (w[i, 1] * nz - w[i, 2] * ny) - gvx
-    vcy = v[i, 1] + arm * (w[i, 2] * nx - w[i, 0] * nz) - gvy
-    vcz = v[i, 2] + arm * (w[i, 0] * ny - w[i, 1] * nx) - gvz
+    vcx, vcy, vcz = contact_velocity(v[i, 0] - gvx, v[i, 1] - gvy, v[i, 2] - gvz, arm * w[i, 0],
+                                     arm * w[i, 1], arm * w[i, 2], nx, ny, nz)  # fmt: skip
     fnet, ftx, fty, ftz, d0, sx, sy, sz, flim = soil_contact(
         delta, nx, ny, nz, vcx, vcy, vcz, d0, sx, sy, sz, ri, mass[i], ri, k1r, inv_e2, ktf,
         damp, mu_s, coh, g_star, dt, coh_version, dashpot, use_net, mindlin,
@@ -413,7 +413,7 @@ def _geometry_contact(
     tgy = -(oz * fx - ox * fz)
     tgz = -(ox * fy - oy * fx)
     if rolling_spring:  # type C: R_r = R_i against geometry
-        kr = 2.25 * k1r * ri * mu_r**2 * ri * ri
+        kr = rolling_stiffness(k1r, ri, mu_r)
         limit = mu_r * ri * flim
         wrx = w[i, 0] - geom_omega[g, 0]
         wry = w[i, 1] - geom_omega[g, 1]

@@ -28,6 +28,7 @@ from soilbin.engine.geometry_kernels import (
     closest_point_on_triangle,
 )
 from soilbin.engine.laws.contact import soil_contact
+from soilbin.engine.laws.kinematics import contact_velocity, rolling_stiffness, torque_arm
 from soilbin.engine.laws.rolling import (
     apply_rolling_resistance,
     rolling_damping_torque,
@@ -66,6 +67,9 @@ def device(fn):
 
 
 d_soil_contact = device(soil_contact)
+d_torque_arm = device(torque_arm)
+d_contact_velocity = device(contact_velocity)
+d_rolling_stiffness = device(rolling_stiffness)
 d_rolling_spring_torque = device(rolling_spring_torque)
 d_rolling_damping_torque = device(rolling_damping_torque)
 d_rolling_inertia = device(rolling_inertia)

@@ -25,10 +25,13 @@ from numba import cuda, float64
 
 from soilbin.engine.contacts import PAIR_PARAMETERS
 from soilbin.engine.cuda.laws import (
+    d_contact_velocity,
     d_rolling_damping_torque,
     d_rolling_inertia,
     d_rolling_spring_torque,
+    d_rolling_stiffness,
     d_soil_contact,
+    d_torque_arm,
 )
 from soilbin.engine.cuda.runtime import THREADS, launch
 
@@ -88,14 +91,13 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
             mi = mass[i]
             mj = mass[j]
             m_star = mi * mj / (mi + mj)
-            ai = ri - 0.5 * delta
-            aj = rj - 0.5 * delta
-            sx = ai * w[i, 0] + aj * w[j, 0]
-            sy = ai * w[i, 1] + aj * w[j, 1]
-            sz = ai * w[i, 2] + aj * w[j, 2]
-            vcx = (v[i, 0] - v[j, 0]) + (sy * nz - sz * ny)
-            vcy = (v[i, 1] - v[j, 1]) + (sz * nx - sx * nz)
-            vcz = (v[i, 2] - v[j, 2]) + (sx * ny - sy * nx)
+            ai = d_torque_arm(ri, 0.5 * delta)
+            aj = d_torque_arm(rj, 0.5 * delta)
+            vcx, vcy, vcz = d_contact_velocity(
+                v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                ai * w[i, 0] + aj * w[j, 0], ai * w[i, 1] + aj * w[j, 1],
+                ai * w[i, 2] + aj * w[j, 2], nx, ny, nz,
+            )  # fmt: skip
             pt = material[i] * n_mat + material[j]
             fnet, ftx, fty, ftz, d0n, xx, xy, xz, flim = d_soil_contact(
                 delta, nx, ny, nz, vcx, vcy, vcz, d0_in[e], xi_in[e, 0], xi_in[e, 1],
@@ -118,7 +120,7 @@ def _pair_forces(x, v, w, radius, mass, material, start, nbr, low_start, low_nbr
             dmy = 0.0
             dmz = 0.0
             if rolling_spring:
-                kr = 2.25 * parameters[0, pt] * r_star * mu_r * mu_r * r_star * r_star
+                kr = d_rolling_stiffness(parameters[0, pt], r_star, mu_r)
                 limit = roll * r_star
                 wrx = w[i, 0] - w[j, 0]
                 wry = w[i, 1] - w[j, 1]
