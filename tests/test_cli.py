@@ -25,3 +25,17 @@ def test_engine_benchmark_refuses_an_unknown_rolling_model():
     result = CliRunner().invoke(app, ["bench", "engine", "--rolling", "B"])
     assert isinstance(result.exception, InputError)
     assert "rolling_model" in str(result.exception)
+
+
+def test_every_command_that_reads_an_input_file_takes_set_and_the_long_ones_quiet():
+    def options(*command):
+        result = CliRunner().invoke(app, [*command, "--help"], terminal_width=200)
+        assert result.exit_code == 0, result.output
+        return result.output
+
+    takes_a_file = ["run", "bed prepare", "analyse", "repose", "packing", "calibrate"]
+    for command in takes_a_file:
+        assert "--set" in options(*command.split()), command
+    for command in ["run", "bed prepare", "repose", "packing", "demo", "study run"]:
+        assert "--quiet" in options(*command.split()), command
+    assert "--quiet" not in options("version")

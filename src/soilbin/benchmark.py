@@ -108,15 +108,16 @@ def run_engine_benchmark(
     threads: int | None = None,
     progress: bool | None = None,
     repeat: int = 1,
-    rolling_model: str = "A",
+    rolling_model: str | None = None,
     freeze: bool = False,
     backend: str = "cpu",
 ) -> BenchmarkResult:
     """Time *steps* steps of a tool entering a settled bed of about *n_particles* particles,
     *repeat* times from the same start (the median run is reported: two-thread timings on a
-    shared machine vary by ±20 %), with rolling friction of type *rolling_model* ("A" or "C");
-    with *freeze*, the soil farther than 0.15 m from the tool is frozen as in a pass (the rate
-    still counts every particle, frozen or not); on engine *backend* ("cpu" or "cuda").
+    shared machine vary by ±20 %), with rolling friction of type *rolling_model* ("A" or "C";
+    None: the engine's default, C); with *freeze*, the soil farther than 0.15 m from the tool is
+    frozen as in a pass (the rate still counts every particle, frozen or not); on engine
+    *backend* ("cpu" or "cuda").
 
     Examples
     --------
@@ -131,7 +132,9 @@ def run_engine_benchmark(
     if repeat < 1:
         raise InputError("repeat", repeat, ">= 1")
     check_backend(backend)
-    options = ContactOptions(rolling_model=rolling_model)
+    options = (
+        ContactOptions() if rolling_model is None else ContactOptions(rolling_model=rolling_model)
+    )
     baseline = _memory_in_use(backend)
     tile = settled_tile(progress)
     bed, (length, width) = tiled_bed(n_particles, tile)

@@ -31,6 +31,8 @@ def _root() -> None:
 
 def _register_commands() -> None:
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name == "options":  # the shared option declarations, not a command
+            continue
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(app)
 

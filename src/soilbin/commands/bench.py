@@ -6,6 +6,8 @@ import json
 
 import typer
 
+from soilbin.commands.options import AsJson, Threads
+
 
 def register(app: typer.Typer) -> None:
     """Add the ``bench`` group."""
@@ -16,18 +18,20 @@ def register(app: typer.Typer) -> None:
     def engine(
         particles: int = typer.Option(200_000, "--particles", help="particles in the bed"),
         steps: int = typer.Option(400, "--steps", help="timed steps"),
-        threads: int | None = typer.Option(None, "--threads", help="default: all cores"),
+        threads: Threads = None,
         repeat: int = typer.Option(
             1,
             "--repeat",
             help="runs from the same start; the median is reported, every rate listed",
         ),
-        rolling: str = typer.Option("A", "--rolling", help="rolling friction model: A or C"),
+        rolling: str | None = typer.Option(
+            None, "--rolling", help="rolling friction model: A or C (default: the engine's, C)"
+        ),
         freeze: bool = typer.Option(
             False, "--freeze", help="freeze the soil farther than 0.15 m from the tool"
         ),
         backend: str = typer.Option("cpu", "--backend", help="engine backend: cpu or cuda"),
-        as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+        as_json: AsJson = False,
     ) -> None:
         """A shank entering a settled cohesive bed (Table 3 soil, 8 mm), full contact law."""
         from soilbin.benchmark import run_engine_benchmark

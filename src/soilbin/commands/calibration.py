@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
 
 import pandas as pd
 import typer
 
+from soilbin.commands.options import AsJson
 from soilbin.errors import InputError
-
-# the option the fits and the optimisation share
-AsJson = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
 
 def _require_csv(path: Path) -> Path:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from soilbin.commands.options import AsJson
 from soilbin.errors import InputError
 from soilbin.field.files import parse_number_list
 from soilbin.field.loadcells import analyze_draft_file
@@ -61,7 +62,7 @@ def draft(
         "robust SDs (see soilbin.field.loadcells).",
     ),
     series_out: Path = typer.Option(None, "--series-out", help="Write the draft series CSV."),
-    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
+    as_json: AsJson = False,
 ) -> None:
     """Net horizontal draft of a load-cell file (help text: ``_DRAFT_HELP``)."""
     if (start is None) != (end is None):
@@ -112,7 +113,7 @@ def profile(
         "--tolerance",
         help="Surface deviation (m) from the original level that still counts as level.",
     ),
-    as_json: bool = typer.Option(False, "--json", help="Print JSON (SI units) instead of text."),
+    as_json: AsJson = False,
 ) -> None:
     """Furrow area, width, depth, lateral soil throw and ridge height per location, mean ± SD.
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from soilbin.commands.options import Overwrite, Quiet, Settings
+
 
 def _print_metrics(metrics: dict) -> None:
     from rich.console import Console
@@ -77,11 +79,9 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="run folder to create"),
         bed: Path | None = typer.Option(None, "--bed", help="a prepared bed (bed.h5) to reuse"),
         save_bed: Path | None = typer.Option(None, "--save-bed", help="also save the bed here"),
-        settings: list[str] = typer.Option(
-            [], "--set", help="KEY=VALUE scenario override, e.g. run.threads=1 (repeatable)"
-        ),
-        overwrite: bool = typer.Option(False, help="replace an existing run folder"),
-        quiet: bool = typer.Option(False, "--quiet", help="no progress output"),
+        settings: Settings = (),
+        overwrite: Overwrite = False,
+        quiet: Quiet = False,
     ) -> None:
         """Prepare a bed (or reuse one) and run one tool pass; writes a run folder.
 
@@ -115,8 +115,8 @@ def register(app: typer.Typer) -> None:
     def bed_prepare(
         scenario: Path = typer.Argument(..., help="scenario TOML file (its [bed] table)"),
         out: Path = typer.Option(..., "--out", help="bed file to write (bed.h5)"),
-        settings: list[str] = typer.Option([], "--set", help="KEY=VALUE scenario override"),
-        quiet: bool = typer.Option(False, "--quiet"),
+        settings: Settings = (),
+        quiet: Quiet = False,
     ) -> None:
         """Fill, settle, trim and relax a bed and save it for reuse.
 
@@ -194,7 +194,7 @@ def register(app: typer.Typer) -> None:
     @app.command("demo")
     def demo(
         out: Path = typer.Option(Path("demo"), "--out", help="output folder"),
-        quiet: bool = typer.Option(False, "--quiet", help="no progress bars"),
+        quiet: Quiet = False,
     ) -> None:
         """The main job: bioinspired versus conventional shank on one bed, with report.html."""
         import time

@@ -11,6 +11,7 @@ from pathlib import Path
 import typer
 from typer.core import TyperGroup
 
+from soilbin.commands.options import Quiet
 from soilbin.errors import InputError
 
 
@@ -49,6 +50,7 @@ def run_command(
         None, "--bed-preparer", help="Bed function 'package.module:function' (overrides the file)."
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress."),
+    quiet: Quiet = False,
     threads: int = typer.Option(
         1, "--threads", help="Engine threads per worker (e.g. --workers 1 --threads 2)."
     ),
@@ -69,7 +71,7 @@ def run_command(
             prepare_bed_function=bed_preparer,
             workers=workers,
             scheduler=scheduler,
-            progress=progress,
+            progress=progress and not quiet,
             threads=threads,
         )
     except KeyboardInterrupt:

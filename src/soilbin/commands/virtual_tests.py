@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from soilbin.commands.options import Overwrite, Quiet, Settings, Threads
+
 
 def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
     """Add ``soilbin NAME SCENARIO --out DIR``, a virtual test into a run folder: *parts*
@@ -18,11 +20,10 @@ def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
     def command(
         scenario: Path = typer.Argument(..., help="Scenario TOML: [soil] and [test] tables."),
         out: Path = typer.Option(..., "--out", help="Run folder to write (must not exist)."),
-        threads: int | None = typer.Option(None, "--threads", help="Engine threads."),
-        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing folder."),
-        settings: list[str] = typer.Option(
-            [], "--set", help="KEY=VALUE override, e.g. soil.static_friction=0.4 (repeatable)"
-        ),
+        threads: Threads = None,
+        overwrite: Overwrite = False,
+        settings: Settings = (),
+        quiet: Quiet = False,
     ) -> None:
         from soilbin import preflight
         from soilbin.config import load_model_file
@@ -31,7 +32,8 @@ def _add_test_command(app: typer.Typer, name: str, parts, summary) -> None:
         config = load_model_file(model, scenario, settings)
         preflight.check_output(out, overwrite)
         preflight.announce(check(config, threads))
-        typer.echo(summary(*run(config, out, scenario, threads, overwrite=overwrite)))
+        progress = False if quiet else None
+        typer.echo(summary(*run(config, out, scenario, threads, progress, overwrite=overwrite)))
 
 
 def _repose_parts():
@@ -76,9 +78,7 @@ def register(app: typer.Typer) -> None:
         config: Path = typer.Argument(..., help="Calibration TOML."),
         out: Path = typer.Option(..., "--out", help="Output folder (resumed if it exists)."),
         workers: int | None = typer.Option(None, "--workers", help="Parallel processes."),
-        settings: list[str] = typer.Option(
-            [], "--set", help="KEY=VALUE override, e.g. packing.center_points=3 (repeatable)"
-        ),
+        settings: Settings = (),
     ) -> None:
         """Friction search on the pile height, CCD of packing tests, response surface,
         optimum and confirmation, repeated until both targets are met; resumable. Writes
