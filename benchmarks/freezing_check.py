@@ -4,6 +4,7 @@ its seed-to-seed scatter.
 
     python benchmarks/freezing_check.py --out ~/soilbin-runs/freezing_check --seeds 1 2 3
     python benchmarks/freezing_check.py --out ~/soilbin-runs/freezing_check --wake-distance 0.3
+    python benchmarks/freezing_check.py --out ~/soilbin-runs/freezing_check --no-refreeze
 
 Each (seed, setting) is one run folder under OUT (a second call reuses finished ones); the table
 goes to stdout and OUT/freezing_check.json.
@@ -37,6 +38,10 @@ def main() -> None:
     parser.add_argument("--wake-distance", type=float, default=None,
                         help="m, run.freeze_wake_distance of the frozen runs (default: the "
                         "run's default); its runs go to frozen-<distance>")  # fmt: skip
+    parser.add_argument("--no-refreeze", action="store_true",
+                        help="frozen runs never freeze soil again once it woke "
+                        "(run.freeze_sleep_speed unset): only soil the tool has not yet "
+                        "reached stays frozen; its runs go to frozen-ahead")  # fmt: skip
     args = parser.parse_args()
     base = tomllib.loads(resources.files("soilbin").joinpath("data/demo.toml").read_text())
     base["run"]["paraview"] = False
@@ -62,6 +67,9 @@ def main() -> None:
             if freeze and args.wake_distance is not None:
                 settings["freeze_wake_distance"] = args.wake_distance
                 name = f"frozen-{args.wake_distance:g}"
+            if freeze and args.no_refreeze:
+                settings["freeze_sleep_speed"] = None
+                name = "frozen-ahead" if name == "frozen" else f"{name}-ahead"
             run = scenario.model_copy(update={"run": scenario.run.model_copy(update=settings)})
             if not is_complete(folder / name):
                 run_subsoiling(run, bed, folder / name, progress=False)
@@ -89,6 +97,7 @@ def main() -> None:
             }
         )
     suffix = "" if args.wake_distance is None else f"-{args.wake_distance:g}"
+    suffix += "-ahead" if args.no_refreeze else ""
     (args.out / f"freezing_check{suffix}.json").write_text(json.dumps(rows, indent=1))
     print("| metric | frozen | unfrozen | mean change | largest change | seed-to-seed SD |")
     print("| --- | --- | --- | --- | --- | --- |")
