@@ -375,19 +375,22 @@ class Scenario(_Model):
         return self
 
 
-def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
-    """Validate a scenario dict; raise :class:`InputError` naming the first bad field.
+def parse_scenario(data: dict, source: str = "scenario", base_dir: str | Path = ".") -> Scenario:
+    """Validate a scenario dict, its ``bed.soil_file`` included (:func:`include_soil_file`,
+    a path relative to *base_dir*); raise :class:`InputError` naming the first bad field.
 
     Examples
     --------
     >>> parse_scenario({"tool": {"depth": 0.1}}).tool.depth
     0.1
+    >>> parse_scenario({"bed": {"soil_file": "paper_cohesive"}}).bed.soil.rolling_friction
+    0.02
     >>> parse_scenario({"tool": {"rake_angle_deg": 95}})
     Traceback (most recent call last):
     ...
     soilbin.errors.InputError: tool.rake_angle_deg = 95 is not allowed: must be less than 90
     """
-    return validate(Scenario, data, source)
+    return validate(Scenario, include_soil_file(data, base_dir), source)
 
 
 def validate(model: type[BaseModel], data: dict, prefix: str = "", nested: bool = True):
@@ -445,7 +448,7 @@ def load_scenario(path: str | Path, overrides=()) -> Scenario:
     (see :func:`apply_overrides`) and a ``bed.soil_file`` included
     (:func:`include_soil_file`, relative to the scenario's folder)."""
     data = apply_overrides(read_toml(path), overrides)
-    return parse_scenario(include_soil_file(data, Path(path).parent), str(path))
+    return parse_scenario(data, str(path), Path(path).parent)
 
 
 def packaged_soils() -> list[str]:

@@ -201,12 +201,12 @@ def register(app: typer.Typer) -> None:
         import tomllib
 
         from soilbin import preflight
-        from soilbin.config import include_soil_file, parse_scenario
+        from soilbin.config import parse_scenario
         from soilbin.experiments.comparison import compare_tools
         from soilbin.report.comparison import write_comparison_report
 
         text = resources.files("soilbin").joinpath("data/demo.toml").read_text()
-        scenario = parse_scenario(include_soil_file(tomllib.loads(text)))
+        scenario = parse_scenario(tomllib.loads(text))
         tools = {"bioinspired": {"kind": "bioinspired"}, "conventional": {"kind": "conventional"}}
         preflight.check_output(out)
         preflight.announce(preflight.check_comparison(scenario, tools))
