@@ -131,7 +131,7 @@ def test_an_interrupted_calibration_resumes_without_rerunning_finished_tests(
     with pytest.raises(KeyboardInterrupt):
         calibrate(load_calibration_config(config), tmp_path, workers=1)
     finished, ran[:] = list(ran), []
-    assert len(list((tmp_path / "tests" / "runs").glob(".partial-*"))) == 1
+    assert len(list((tmp_path / "tests" / "runs").glob(".*.partial"))) == 1
     monkeypatch.setattr(virtual_tests, "run_virtual_test", recorded)
     document = calibrate(load_calibration_config(config), tmp_path, workers=1)
     assert not set(finished) & set(ran)  # the four finished tests were read back

@@ -113,7 +113,7 @@ def test_an_interrupted_study_finishes_when_run_again_without_duplicates(tmp_pat
         run_synchronously(study, tmp_path, interrupted_at_third_run)
     before = statuses(tmp_path)
     assert sorted(before.values()) == ["done"] * 2 + ["pending"] * 5 + ["running"]
-    assert list((tmp_path / "runs").glob(".partial-*"))
+    assert list((tmp_path / "runs").glob(".*.partial"))
 
     def resumes_its_checkpoint(scenario, bed_dir, run_dir):
         resumed.append((run_dir / "half_written.csv").exists())
@@ -127,7 +127,7 @@ def test_an_interrupted_study_finishes_when_run_again_without_duplicates(tmp_pat
     assert len(toy.log_lines(tmp_path, toy.CALLS_LOG)) == 8  # each run completed exactly once
     rows = metric_rows(tmp_path)
     assert len(rows) == len({(r, m) for r, m, _ in rows}) == 8 * 2
-    assert not list((tmp_path / "runs").glob(".partial-*"))
+    assert not list((tmp_path / "runs").glob(".*.partial"))
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == sorted(r.id for r in study.runs)
 
 
@@ -295,3 +295,30 @@ def test_a_study_without_beds_runs_its_scenarios_and_hands_back_refusals(tmp_pat
     assert json.loads(runs["metrics"].iloc[2]) == {"weight": 9.81 * 2.0}
     again = run_study(study, tmp_path, _weigh, scheduler="synchronous", progress=False)
     assert (again.skipped, again.failed, list(again.refused)) == (2, 1, [bad])
+
+
+def test_a_run_kept_in_the_older_partial_folder_layout_is_resumed_too(tmp_path):
+    study = make_study()
+    calls = []
+
+    def interrupted_at_second_run(scenario, bed_dir, run_dir):
+        calls.append(scenario)
+        if len(calls) == 2:
+            (run_dir / "half_written.csv").write_text("time\n")
+            raise KeyboardInterrupt
+        return toy.run_scenario(scenario, bed_dir, run_dir)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_synchronously(study, tmp_path, interrupted_at_second_run)
+    (kept,) = (tmp_path / "runs").glob(".*.partial")
+    run_id = kept.name[1 : -len(".partial")]
+    kept.rename(kept.parent / f".partial-{run_id}")  # as soilbin kept it before the RunFolder
+
+    def resumes_its_checkpoint(scenario, bed_dir, run_dir):
+        resumed.append((run_dir / "half_written.csv").exists())
+        return toy.run_scenario(scenario, bed_dir, run_dir)
+
+    resumed = []
+    run_synchronously(study, tmp_path, resumes_its_checkpoint)
+    assert resumed[0]
+    assert not [p for p in (tmp_path / "runs").iterdir() if p.name.startswith(".")]

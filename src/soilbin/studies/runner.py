@@ -8,12 +8,13 @@ Layout of a study folder ``DIR``::
     DIR/runs/<run id>/        one folder per run: run.json, metrics.json and what the run wrote
     DIR/runs/<run id>.failed/ the folder of a failed run's last attempt, with error.txt
 
-A bed or run is written into a hidden ``.partial-<id>`` folder and renamed when complete, so a
-folder under its final name is always complete. Running the same study into the same folder
+A bed or run is written into a hidden ``.<id>.partial`` folder and renamed when complete
+(:class:`soilbin.io.runfolder.RunFolder`, the one atomic run folder of soilbin), so a folder
+under its final name is always complete. Running the same study into the same folder
 again skips the done runs, recovers runs whose folder is complete but whose result the store
 missed (the study was killed between the two), and runs the rest again, including those left
 ``running`` or ``failed`` by an earlier invocation — an interrupted bed preparation or pass
-continues from the checkpoint it left in its ``.partial-<id>`` folder (on a Dask cluster such
+continues from the checkpoint it left in its ``.<id>.partial`` folder (on a Dask cluster such
 beds and runs go first), so the study ends as an uninterrupted one would. A run whose function
 refuses its input (raises
 :class:`~soilbin.errors.InputError`) fails like any other and is also handed back to the
@@ -54,7 +55,6 @@ import json
 import logging
 import os
 import queue
-import shutil
 import sys
 import time
 import traceback
@@ -65,7 +65,7 @@ from pathlib import Path
 from typing import Any
 
 from soilbin.errors import InputError
-from soilbin.io.runfolder import is_complete, plain_json
+from soilbin.io.runfolder import RunFolder, is_complete, partial_dir, plain_json
 from soilbin.progress import study_task
 from soilbin.studies.spec import Study, StudyRun
 from soilbin.studies.store import ResultsStore
@@ -272,17 +272,15 @@ def prepare_bed_task(
     result: dict[str, Any] = {"bed_id": bed_id, "bed_dir": str(final), "started": started}
     if is_complete(final, "bed.json"):
         return {**result, "status": "done", "finished": time.time(), "reused": True}
-    partial = beds_root / f".partial-{bed_id}"  # kept on failure: a retry resumes in it
-    partial.mkdir(exist_ok=True)
     try:
-        with study_task(f"bed {bed_id}", progress_lines):
-            prepare_bed_function(copy.deepcopy(parameters), partial)
-        record = {"id": bed_id, "parameters": parameters}
-        written = partial / "bed.json"  # the preparer's own report, if it wrote one, is kept
-        if written.is_file():
-            record["report"] = json.loads(written.read_text())
-        written.write_text(json.dumps(record, indent=2))
-        _replace_folder(partial, final)
+        with _task_folder(final) as partial:
+            with study_task(f"bed {bed_id}", progress_lines):
+                prepare_bed_function(copy.deepcopy(parameters), partial)
+            record = {"id": bed_id, "parameters": parameters}
+            written = partial / "bed.json"  # the preparer's own report, if it wrote one, is kept
+            if written.is_file():
+                record["report"] = json.loads(written.read_text())
+            written.write_text(json.dumps(record, indent=2))
     except Exception:
         return {
             **result,
@@ -316,30 +314,31 @@ def execute_run_task(
         error = f"bed {bed_result['bed_id']} could not be prepared:\n{bed_result['error']}"
         return {"status": "failed", "started": started, "finished": started, "error": error}
     _announce_start(run_id, started)
-    partial = runs_root / f".partial-{run_id}"  # a retry resumes the run's checkpoint in it
-    partial.mkdir(exist_ok=True)
+    final = runs_root / run_id
     try:
-        with study_task(f"run {run_id}", progress_lines):
-            bed_dir = None if bed_result is None else Path(bed_result["bed_dir"])
-            metrics = run_function(copy.deepcopy(scenario), bed_dir, partial)
-        if not isinstance(metrics, dict):
-            raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
-        metrics = plain_json(metrics)
-        finished = time.time()
-        record = {
-            "id": run_id,
-            "name": name,
-            "parameters": parameters,
-            "scenario": scenario,
-            "started": started,
-            "finished": finished,
-        }
-        (partial / "run.json").write_text(json.dumps(record, indent=2))
-        (partial / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-        _replace_folder(partial, runs_root / run_id)
+        with _task_folder(final) as partial:
+            with study_task(f"run {run_id}", progress_lines):
+                bed_dir = None if bed_result is None else Path(bed_result["bed_dir"])
+                metrics = run_function(copy.deepcopy(scenario), bed_dir, partial)
+            if not isinstance(metrics, dict):
+                raise TypeError(f"the run function returned {type(metrics).__name__}, not a dict")
+            metrics = plain_json(metrics)
+            finished = time.time()
+            record = {
+                "id": run_id,
+                "name": name,
+                "parameters": parameters,
+                "scenario": scenario,
+                "started": started,
+                "finished": finished,
+            }
+            (partial / "run.json").write_text(json.dumps(record, indent=2))
+            (partial / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
     except Exception as exc:
         error = traceback.format_exc()
-        (partial / "error.txt").write_text(error)  # the folder stays, for a retry to resume
+        kept = partial_dir(final)  # the folder stays, for a retry to resume
+        if kept.is_dir():
+            (kept / "error.txt").write_text(error)
         failed = runs_root / f"{run_id}.failed"
         failed.mkdir(exist_ok=True)
         (failed / "error.txt").write_text(error)
@@ -361,10 +360,15 @@ def _announce_start(run_id: str, started: float) -> None:
     worker.log_event(_STARTED_TOPIC, {"run_id": run_id, "started": started})
 
 
-def _replace_folder(source: Path, target: Path) -> None:
-    if target.exists():
-        shutil.rmtree(target)
-    os.replace(source, target)
+def _task_folder(final: Path) -> RunFolder:
+    """The run folder a bed or run of a study is written in: kept as ``.<id>.partial`` on an
+    error or interruption, for a retry to resume in, and locked while in use. A folder an
+    earlier soilbin kept as ``.partial-<id>`` is renamed to that first, so its checkpoint is
+    resumed too."""
+    legacy = final.parent / f".partial-{final.name}"
+    if legacy.is_dir() and not partial_dir(final).exists():
+        os.rename(legacy, partial_dir(final))
+    return RunFolder(final, overwrite=True, keep_partial_on_error=True)
 
 
 def _read_folder_result(folder: Path) -> dict[str, Any]:
@@ -528,7 +532,7 @@ def _run_on_dask(work: _Work, workers: int | None, scheduler: str | None, thread
 
 def _priority(root: Path, item_id: str, order: int, count: int) -> int:
     """Dask priority (higher first) of the *order*-th of *count* beds or runs: one that an
-    interrupted attempt left a checkpoint for (in ``root/.partial-<id>``) comes before every
+    interrupted attempt left a checkpoint for (in ``root/.<id>.partial``) comes before every
     one that starts afresh, so a resumed study finishes its half-done work first instead of
     spreading it further; otherwise the study's order.
 
@@ -536,12 +540,15 @@ def _priority(root: Path, item_id: str, order: int, count: int) -> int:
     --------
     >>> import tempfile
     >>> root = Path(tempfile.mkdtemp())
-    >>> (root / ".partial-b" / ".run.partial").mkdir(parents=True)
-    >>> (root / ".partial-b" / ".run.partial" / "checkpoint.h5").touch()
+    >>> (root / ".b.partial" / ".run.partial").mkdir(parents=True)
+    >>> (root / ".b.partial" / ".run.partial" / "checkpoint.h5").touch()
     >>> [_priority(root, i, k, 3) for k, i in enumerate("abc")]
     [3, 5, 1]
     """
-    resumes = any((root / f".partial-{item_id}").rglob("checkpoint.h5"))
+    resumes = any(
+        any(folder.rglob("checkpoint.h5"))
+        for folder in (partial_dir(root / item_id), root / f".partial-{item_id}")
+    )
     return count * int(resumes) + count - order
 
 
