@@ -31,7 +31,7 @@ from soilbin.benchmark import TILE
 from soilbin.engine import Particles
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import box_walls
-from soilbin.experiments.bed import STEEL
+from soilbin.materials import STEEL
 
 REFERENCE = Path(__file__).resolve().with_name("in.sc-granular")
 SPACING = 0.007995  # m, the case's lattice constant

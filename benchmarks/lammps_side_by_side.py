@@ -27,8 +27,8 @@ import numpy as np
 from soilbin.benchmark import TILE, settled_tile, tiled_bed
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import box_walls
-from soilbin.experiments.bed import STEEL
 from soilbin.io.lammps import write_lammps_data
+from soilbin.materials import STEEL
 
 LAMMPS_INPUT = """units si
 atom_style sphere

@@ -24,7 +24,8 @@ from soilbin.engine import ContactOptions, Particles
 from soilbin.engine.backend import check_backend, make_simulation
 from soilbin.engine.walls import Motion, TriangleMesh, box_walls
 from soilbin.errors import InputError
-from soilbin.experiments.bed import STEEL, load_bed, prepare_bed, save_bed
+from soilbin.experiments.bed import load_bed, prepare_bed, save_bed
+from soilbin.materials import STEEL
 
 TILE = BedConfig(length=0.1, width=0.1, depth=0.25, particle_diameter=0.008, protocol="tall-fill",
                  fill_height=0.9, settle_max_time=1.5, relax_time=0.05, seed=1)  # fmt: skip

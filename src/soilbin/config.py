@@ -19,7 +19,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from soilbin.errors import InputError
-from soilbin.materials import Interaction, Material, MaterialTable
+from soilbin.materials import SOIL, STEEL, TOOL_STEEL, Interaction, Material, MaterialTable
 
 
 class _Model(BaseModel):
@@ -83,17 +83,16 @@ class SoilConfig(_Model):
 
     def material_table(self) -> MaterialTable:
         """Materials ``soil`` (0) and ``steel`` (1) with both interactions."""
-        soil = Material("soil", self.particle_density, self.shear_modulus, self.poisson_ratio,
+        soil = Material(SOIL, self.particle_density, self.shear_modulus, self.poisson_ratio,
                         self.yield_strength)  # fmt: skip
-        steel = Material("steel", 7865.0, 7.9e10, 0.3, 3.8e8)
         return MaterialTable(
-            [soil, steel],
+            [soil, TOOL_STEEL],
             {
-                ("soil", "soil"): Interaction(
+                (SOIL, SOIL): Interaction(
                     self.restitution, self.static_friction, self.rolling_friction,
                     self.cohesion_energy_density, self.stiffness_factor, self.damping_factor,
                 ),
-                ("soil", "steel"): Interaction(
+                (SOIL, STEEL): Interaction(
                     self.tool_restitution, self.tool_static_friction, self.tool_rolling_friction,
                     self.adhesion_energy_density, self.stiffness_factor, self.damping_factor,
                 ),

@@ -193,6 +193,12 @@ def _positive(name: str, value: float) -> None:
         raise InputError(name, value, "> 0")
 
 
+SOIL = "soil"  #: the name of the soil particles' material in the tables soilbin builds
+STEEL = "steel"  #: the name of the tools', walls' and containers' material
+#: Tool steel (Table 3): 7 865 kg/m³, shear modulus 79 GPa, Poisson ratio 0.3, yield 380 MPa.
+TOOL_STEEL = Material(STEEL, 7865.0, 7.9e10, 0.3, 3.8e8)
+
+
 def paper_loam(
     yield_strength: float = 46574.0,
     cohesion_energy_density: float = 11862.0,
@@ -211,14 +217,13 @@ def paper_loam(
     >>> paper_loam().interaction("soil", "steel").static_friction
     0.71
     """
-    soil = Material("soil", 2000.0, 1.0e6, 0.4, yield_strength)
-    steel = Material("steel", 7865.0, 7.9e10, 0.3, 3.8e8)
+    soil = Material(SOIL, 2000.0, 1.0e6, 0.4, yield_strength)
     return MaterialTable(
-        [soil, steel],
+        [soil, TOOL_STEEL],
         {
-            ("soil", "soil"): Interaction(
+            (SOIL, SOIL): Interaction(
                 restitution, static_friction, rolling_friction, cohesion_energy_density
             ),
-            ("soil", "steel"): Interaction(0.3, 0.71, 0.216, 11489.0),
+            (SOIL, STEEL): Interaction(0.3, 0.71, 0.216, 11489.0),
         },
     )

@@ -5,7 +5,8 @@ from soilbin.config import BedConfig
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import box_walls
 from soilbin.errors import InputError
-from soilbin.experiments.bed import STEEL, Bed, load_bed, measure_packing, prepare_bed, save_bed
+from soilbin.experiments.bed import Bed, load_bed, measure_packing, prepare_bed, save_bed
+from soilbin.materials import STEEL
 
 SMALL = dict(length=0.16, width=0.08, depth=0.06, particle_diameter=0.012, settle_max_time=0.8,
              relax_time=0.05)  # fmt: skip

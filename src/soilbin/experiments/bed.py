@@ -44,9 +44,9 @@ from soilbin.engine.walls import Motion, Plane, box_walls
 from soilbin.errors import InputError
 from soilbin.experiments.settling import SettlingReport, settle
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
+from soilbin.materials import STEEL
 from soilbin.progress import task_progress
 
-STEEL = "steel"  # the material of the bin walls and tools (SoilConfig.material_table())
 log = logging.getLogger("soilbin")
 
 

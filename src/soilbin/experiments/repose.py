@@ -41,8 +41,7 @@ import numpy as np
 from soilbin.analysis.pile import PileMeasure, measure_pile
 from soilbin.config import ReposeScenario, ReposeTestConfig, SoilConfig
 from soilbin.errors import InputError
-
-STEEL = "steel"  # the material of the pipe, cap and floor (SoilConfig.material_table())
+from soilbin.materials import STEEL
 
 
 @dataclass

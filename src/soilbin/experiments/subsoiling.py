@@ -37,7 +37,6 @@ from soilbin.errors import InputError
 from soilbin.experiments.bed import (
     BED_FILE,
     PREPARATION_FILE,
-    STEEL,
     Bed,
     load_bed,
     prepare_bed,
@@ -46,6 +45,7 @@ from soilbin.experiments.bed import (
 from soilbin.io.checkpoint import load_checkpoint, save_checkpoint
 from soilbin.io.runfolder import run_folder, write_metrics, write_time_series_csv
 from soilbin.io.snapshots import SnapshotWriter
+from soilbin.materials import STEEL
 from soilbin.progress import task_progress
 
 SETTLE_AFTER = 0.15  # s of rest after the tool stops, before the after-state

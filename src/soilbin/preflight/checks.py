@@ -102,7 +102,7 @@ def time_step(soil: SoilConfig, diameter: float, size_min: float, requested: flo
     soilbin.errors.InputError: run.dt = 0.001 is not allowed: must be in (0, 0.000118] s ...
     """
     from soilbin.engine.timestep import choose_time_step
-    from soilbin.experiments.bed import STEEL
+    from soilbin.materials import STEEL
 
     radius = np.array([0.5 * diameter * size_min])
     mass = soil.particle_density * 4.0 / 3.0 * np.pi * radius**3
