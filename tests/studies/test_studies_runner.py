@@ -98,29 +98,41 @@ def test_a_bed_that_cannot_be_prepared_fails_only_its_runs(tmp_path):
     assert sorted(beds["status"]) == ["done", "failed"]
 
 
-def test_an_interrupted_study_finishes_when_run_again_without_duplicates(tmp_path):
-    study = make_study()
+def interrupted_at(count):
+    """A run function that writes half a file into its folder and is interrupted (Ctrl-C) in
+    its *count*-th call."""
     calls = []
 
-    def interrupted_at_third_run(scenario, bed_dir, run_dir):
+    def run(scenario, bed_dir, run_dir):
         calls.append(scenario)
-        if len(calls) == 3:
+        if len(calls) == count:
             (run_dir / "half_written.csv").write_text("time\n")
             raise KeyboardInterrupt
         return toy.run_scenario(scenario, bed_dir, run_dir)
 
-    with pytest.raises(KeyboardInterrupt):
-        run_synchronously(study, tmp_path, interrupted_at_third_run)
-    before = statuses(tmp_path)
-    assert sorted(before.values()) == ["done"] * 2 + ["pending"] * 5 + ["running"]
-    assert list((tmp_path / "runs").glob(".*.partial"))
+    return run
 
-    def resumes_its_checkpoint(scenario, bed_dir, run_dir):
+
+def run_again_noting_resumes(study, folder):
+    """Run *study* into *folder* again; return the outcome and, per run, whether it found the
+    half-written file of :func:`interrupted_at`."""
+    resumed = []
+
+    def run(scenario, bed_dir, run_dir):
         resumed.append((run_dir / "half_written.csv").exists())
         return toy.run_scenario(scenario, bed_dir, run_dir)
 
-    resumed = []
-    outcome = run_synchronously(study, tmp_path, resumes_its_checkpoint)
+    return run_synchronously(study, folder, run), resumed
+
+
+def test_an_interrupted_study_finishes_when_run_again_without_duplicates(tmp_path):
+    study = make_study()
+    with pytest.raises(KeyboardInterrupt):
+        run_synchronously(study, tmp_path, interrupted_at(3))
+    before = statuses(tmp_path)
+    assert sorted(before.values()) == ["done"] * 2 + ["pending"] * 5 + ["running"]
+    assert list((tmp_path / "runs").glob(".*.partial"))
+    outcome, resumed = run_again_noting_resumes(study, tmp_path)
     assert resumed[0]  # the interrupted run continued in the folder it had left
     assert outcome == StudyOutcome(total=8, skipped=2, recovered=0, done=6, failed=0)
     assert set(statuses(tmp_path).values()) == {"done"}
@@ -299,26 +311,11 @@ def test_a_study_without_beds_runs_its_scenarios_and_hands_back_refusals(tmp_pat
 
 def test_a_run_kept_in_the_older_partial_folder_layout_is_resumed_too(tmp_path):
     study = make_study()
-    calls = []
-
-    def interrupted_at_second_run(scenario, bed_dir, run_dir):
-        calls.append(scenario)
-        if len(calls) == 2:
-            (run_dir / "half_written.csv").write_text("time\n")
-            raise KeyboardInterrupt
-        return toy.run_scenario(scenario, bed_dir, run_dir)
-
     with pytest.raises(KeyboardInterrupt):
-        run_synchronously(study, tmp_path, interrupted_at_second_run)
+        run_synchronously(study, tmp_path, interrupted_at(2))
     (kept,) = (tmp_path / "runs").glob(".*.partial")
     run_id = kept.name[1 : -len(".partial")]
     kept.rename(kept.parent / f".partial-{run_id}")  # as soilbin kept it before the RunFolder
-
-    def resumes_its_checkpoint(scenario, bed_dir, run_dir):
-        resumed.append((run_dir / "half_written.csv").exists())
-        return toy.run_scenario(scenario, bed_dir, run_dir)
-
-    resumed = []
-    run_synchronously(study, tmp_path, resumes_its_checkpoint)
+    _, resumed = run_again_noting_resumes(study, tmp_path)
     assert resumed[0]
     assert not [p for p in (tmp_path / "runs").iterdir() if p.name.startswith(".")]
