@@ -38,6 +38,20 @@ def test_a_run_that_is_part_of_a_longer_stage_counts_the_stage(capsys, monkeypat
     assert 3600 * h + 60 * m + s >= 10  # 0.7 s of the pass left at 0.05 s per >= 1 s
 
 
+def test_a_stage_that_ends_on_a_condition_says_its_length_and_eta_are_upper_bounds(
+    capsys, monkeypatch
+):
+    monkeypatch.setenv("SOILBIN_PROGRESS_INTERVAL", "1e-9")
+    sim = _sim()
+    sim.run_until(lambda s: s.time > 1.0, 0.05, check_interval=0.01, label="settling bed")
+    sim.run(0.05, label="relaxing bed")
+    lines = [x for x in capsys.readouterr().err.splitlines() if x]
+    settling = [x for x in lines if "settling bed" in x]
+    relaxing = [x for x in lines if "relaxing bed" in x]
+    assert settling and all(" of at most 0.050 s" in x and "ETA at most " in x for x in settling)
+    assert relaxing and not any("at most" in x for x in relaxing)
+
+
 def test_quiet_runs_write_nothing(capsys, monkeypatch):
     monkeypatch.setenv("SOILBIN_PROGRESS_INTERVAL", "1e-9")
     _sim().run(0.05, progress=False)

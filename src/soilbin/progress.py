@@ -126,11 +126,12 @@ class ProgressLines:
         rate: str = "",
         force: bool = False,
         left: float | None = None,
+        bound: bool = False,
     ) -> None:
         """Write the line *done* (what is done, in the stage's words) with the *fraction*
         done (0–1), an optional *rate*, and the time left (*left*, s of wall time, or else
-        estimated from the fraction done since this object began), if one is due (or
-        *force*)."""
+        estimated from the fraction done since this object began; with *bound*, an upper
+        bound: a stage that ends when a condition holds), if one is due (or *force*)."""
         now = time.perf_counter()
         if not force and now - self.last < self.interval:
             return
@@ -141,6 +142,6 @@ class ProgressLines:
         parts = [f"{done} ({100.0 * fraction:.0f} %)"]
         if rate:
             parts.append(rate)
-        parts.append(f"ETA {format_duration(left)}")
+        parts.append(f"ETA {'at most ' if bound else ''}{format_duration(left)}")
         self.stream.write(f"soilbin: {self.label}: " + ", ".join(parts) + "\n")
         self.stream.flush()

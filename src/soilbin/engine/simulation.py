@@ -326,7 +326,7 @@ class SimulationBase:
         n_steps = math.ceil(max_duration / self.dt - 1e-9)
         check = max(1, round((check_interval or self.dt) / self.dt))
         done, total = span if span is not None else (0.0, n_steps * self.dt)
-        bar = _Progress(label, total, self, progress, done=done)
+        bar = _Progress(label, total, self, progress, done=done, open_ended=condition is not None)
         met = False
         with bar:
             for k in range(n_steps):
@@ -678,9 +678,11 @@ class _Progress:
     stderr is not a terminal, a progress line every 30 s (:mod:`soilbin.progress`).
 
     The stage is *total* s of simulated time long, *done* of them before this run began (a
-    stage run in parts); the time left is the stage's, at this run's rate."""
+    stage run in parts); the time left is the stage's, at this run's rate. An *open_ended*
+    stage ends when its condition holds, so its length and time left are upper bounds, and
+    say so ("of at most", "ETA at most")."""
 
-    def __init__(self, label, total_time, sim, enabled, done=0.0):
+    def __init__(self, label, total_time, sim, enabled, done=0.0, open_ended=False):
         tty = sys.stderr.isatty()
         self.bar_mode = bool(enabled) if enabled is not None else tty
         self.line_mode = enabled is None and not tty
@@ -688,6 +690,7 @@ class _Progress:
         self.total = total_time
         self.done0 = done
         self.label = label
+        self.open_ended = open_ended
 
     def __enter__(self):
         self.t0 = _time.perf_counter()
@@ -731,13 +734,14 @@ class _Progress:
         done = self.done0 + self.sim.time - self.time0
         left = self._left(done)
         if self.bar_mode:
-            left = format_duration(left)
+            left = ("≤ " if self.open_ended else "") + format_duration(left)
             rate = self._rate()
             self.bar.update(self.task, completed=done, t=self.sim.time, rate=rate, left=left)
         else:
             fraction = min(1.0, done / self.total) if self.total > 0 else 1.0
-            line = f"t = {done:.3f} of {self.total:.3f} s"
-            self.lines.update(line, fraction, self._rate(), left=left)
+            bound = "at most " if self.open_ended else ""
+            line = f"t = {done:.3f} of {bound}{self.total:.3f} s"
+            self.lines.update(line, fraction, self._rate(), left=left, bound=self.open_ended)
 
     def __exit__(self, *exc):
         if self.bar_mode:
