@@ -33,7 +33,7 @@ def test_every_command_that_reads_an_input_file_takes_set_and_the_long_ones_quie
         assert result.exit_code == 0, result.output
         return result.output
 
-    takes_a_file = ["run", "bed prepare", "analyse", "repose", "packing", "calibrate"]
+    takes_a_file = ["run", "bed prepare", "analyse", "repose", "packing", "calibrate", "study run"]
     for command in takes_a_file:
         assert "--set" in options(*command.split()), command
     for command in ["run", "bed prepare", "repose", "packing", "demo", "study run"]:

@@ -11,7 +11,7 @@ from pathlib import Path
 import typer
 from typer.core import TyperGroup
 
-from soilbin.commands.options import Quiet
+from soilbin.commands.options import Quiet, Settings
 from soilbin.errors import InputError
 
 
@@ -51,6 +51,7 @@ def run_command(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress."),
     quiet: Quiet = False,
+    settings: Settings = (),
     threads: int = typer.Option(
         1, "--threads", help="Engine threads per worker (e.g. --workers 1 --threads 2)."
     ),
@@ -60,7 +61,7 @@ def run_command(
     from soilbin.studies.runner import run_study
     from soilbin.studies.spec import load_study
 
-    study = load_study(study_file)
+    study = load_study(study_file, settings)
     preflight.check_output(out)
     preflight.announce(preflight.check_study(study, workers, scheduler, runner, bed_preparer))
     try:

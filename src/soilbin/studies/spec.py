@@ -43,7 +43,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from soilbin.config import include_soil_file, parent_table, read_toml
+from soilbin.config import apply_overrides, include_soil_file, parent_table, read_toml
 from soilbin.errors import InputError
 
 DEFAULT_RUNNER = "soilbin.experiments.subsoiling:run_scenario"
@@ -200,13 +200,16 @@ def short_hash(value: Any) -> str:
     return hashlib.sha256(canonical_json(value).encode()).hexdigest()[:12]
 
 
-def load_study(path: str | Path) -> Study:
+def load_study(path: str | Path, overrides=()) -> Study:
     """Read, validate and expand a study file.
 
     Parameters
     ----------
     path : str or Path
         The study TOML file; a ``base = "file.toml"`` path is relative to it.
+    overrides : sequence of str
+        ``KEY=VALUE`` settings of the base scenario (``soilbin study run --set``), applied
+        before its soil file is included and its runs are expanded and validated.
 
     Returns
     -------
@@ -232,14 +235,19 @@ def load_study(path: str | Path) -> Study:
     >>> study = load_study(d / "s.toml")
     >>> len(study.runs), len(study.beds)
     (4, 2)
+    >>> load_study(d / "s.toml", ["bed.length=0.8"]).runs[0].scenario["bed"]["length"]
+    0.8
     """
     path = Path(path)
     data = read_toml(path, "study")
-    return expand_study(data, base_dir=path.parent, default_name=path.stem)
+    return expand_study(data, base_dir=path.parent, default_name=path.stem, overrides=overrides)
 
 
 def expand_study(
-    data: Mapping[str, Any], base_dir: str | Path = ".", default_name: str = "study"
+    data: Mapping[str, Any],
+    base_dir: str | Path = ".",
+    default_name: str = "study",
+    overrides=(),
 ) -> Study:
     """Validate a study given as a mapping (the parsed TOML) and expand it into runs.
 
@@ -251,6 +259,8 @@ def expand_study(
         Folder that a ``base = "file.toml"`` path is relative to.
     default_name : str
         Name used when *data* has none.
+    overrides : sequence of str
+        ``KEY=VALUE`` settings of the base scenario (see :func:`load_study`).
 
     Returns
     -------
@@ -271,7 +281,7 @@ def expand_study(
         spec = _StudyFile.model_validate(dict(data))
     except ValidationError as exc:
         raise _input_error(exc) from None
-    base = _load_base(spec.base, Path(base_dir))
+    base = _load_base(spec.base, Path(base_dir), overrides)
     axes = _normalise_axes(spec.axes, base)
     baseline = _check_baseline(spec.baseline, axes)
     _check_identifier("runner", spec.runner)
@@ -388,11 +398,13 @@ def _input_error(exc: ValidationError) -> InputError:
     return InputError(field, error.get("input"), allowed)
 
 
-def _load_base(base: dict[str, Any] | str, base_dir: Path) -> dict[str, Any]:
+def _load_base(base: dict[str, Any] | str, base_dir: Path, overrides=()) -> dict[str, Any]:
     if isinstance(base, dict):
-        scenario = include_soil_file(base, base_dir)
+        scenario = include_soil_file(apply_overrides(base, overrides), base_dir)
     else:
-        scenario = include_soil_file(read_toml(base_dir / base, "base"), (base_dir / base).parent)
+        file = base_dir / base
+        scenario = apply_overrides(read_toml(file, "base"), overrides)
+        scenario = include_soil_file(scenario, file.parent)
     try:
         canonical_json(scenario)
     except (TypeError, ValueError):
