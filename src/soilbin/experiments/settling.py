@@ -1,10 +1,21 @@
 """Settling under gravity until the contact count stops increasing (the paper's criterion).
 
-The particle–particle contact count is sampled every ``check_interval``; the bed is settled
-once the count has risen by less than ``tolerance`` (relative) over each of the last
-``patience`` intervals, and at least ``min_time`` has passed. The samples so far are plain
-values (``history``), so an interrupted settling continues from a checkpoint and ends at the
-same step as an uninterrupted one.
+The particle–particle contact count and the kinetic energy are sampled every
+``check_interval``; once at least ``min_time`` has passed the bed is settled (:func:`has_settled`)
+when
+
+- the count has risen by less than ``tolerance`` (relative) over each of the last ``patience``
+  intervals, or
+- the count's trend over the last ``2 patience + 1`` samples (a least-squares slope) is below
+  ``tolerance`` per interval **and** the kinetic energy has stayed below ``energy_floor`` of its
+  peak over those samples: the bed is nearly still and its count no longer rises, but moves by
+  more than ``tolerance`` from sample to sample. A long bin of a bouncy soil breathes so after
+  its fill lands (benchmarks/RESULTS.md, "The calibrated cohesive soil at paper scale"), and the
+  first test alone then runs on to ``max_time``. On a count that rises ever more slowly the
+  second test never ends settling before the first.
+
+The samples so far are plain values (``history``), so an interrupted settling continues from a
+checkpoint and ends at the same step as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -13,6 +24,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import pairwise
+
+import numpy as np
 
 from soilbin.errors import InputError
 
@@ -38,6 +51,43 @@ class SettlingReport:
         }
 
 
+def has_settled(counts, energies, tolerance=0.002, patience=3, energy_floor=0.01) -> bool:
+    """Whether the sampled contact *counts* and kinetic *energies* (J) say the bed has settled
+    (the two tests of the module notes; *min_time* is the caller's).
+
+    Examples
+    --------
+    A count that still rises, and one that has levelled within 0.2 % per sample:
+
+    >>> has_settled([100, 200, 300, 400], [5.0, 4.0, 3.0, 2.0])
+    False
+    >>> has_settled([1000, 1001, 1002, 1002], [5.0, 4.0, 3.0, 2.0])
+    True
+
+    A count that moves ±0.6 % about a level while the bed is nearly still, and the same count
+    while the bed still moves:
+
+    >>> level = [1000, 994, 1006, 994, 1006, 994, 1006, 1000]
+    >>> has_settled(level, [100.0] + [0.1] * 7)
+    True
+    >>> has_settled(level, [100.0] + [5.0] * 7)
+    False
+    """
+    if len(counts) <= patience:
+        return False
+    recent = counts[-patience - 1 :]
+    if all(b - a <= tolerance * max(a, 1) for a, b in pairwise(recent)):
+        return True
+    window = 2 * patience + 1
+    if len(counts) < window:
+        return False
+    level = np.asarray(counts[-window:], float)
+    slope = np.polyfit(np.arange(window), level, 1)[0]
+    peak = max(energies)
+    still = peak > 0 and max(energies[-window:]) <= energy_floor * peak
+    return bool(still and slope <= tolerance * max(level.mean(), 1.0))
+
+
 def settle(
     sim,
     max_time: float = 3.0,
@@ -45,12 +95,14 @@ def settle(
     tolerance: float = 0.002,
     patience: int = 3,
     min_time: float = 0.2,
+    energy_floor: float = 0.01,
     progress: bool | None = None,
     label: str = "settling",
     history: dict | None = None,
     on_check: Callable[[dict], None] | None = None,
 ) -> SettlingReport:
-    """Run *sim* until its contact count stops increasing, or *max_time* (s).
+    """Run *sim* until its contact count stops increasing (:func:`has_settled`), or *max_time*
+    (s).
 
     *history* continues an interrupted settling (the dict *on_check* was last given:
     ``start_steps``, ``counts``, ``energies`` in J); *on_check*, when given, is called with that
@@ -83,10 +135,9 @@ def settle(
     def check(s):
         counts.append(s.contact_count)
         energies.append(s.kinetic_energy())
-        done = False
-        if (s.steps - start_steps) * s.dt >= min_time and len(counts) > patience:
-            recent = counts[-patience - 1 :]
-            done = all(b - a <= tolerance * max(a, 1) for a, b in pairwise(recent))
+        done = (s.steps - start_steps) * s.dt >= min_time and has_settled(
+            counts, energies, tolerance, patience, energy_floor
+        )
         if on_check is not None:
             on_check(history)
         return done
@@ -97,6 +148,7 @@ def settle(
                         label=label)  # fmt: skip
     criterion = (
         f"contact count rose by < {tolerance:.1%} per {check_interval} s over {patience} "
-        f"intervals (after at least {min_time} s)"
+        f"intervals, or its trend over {2 * patience + 1} samples did with the kinetic energy "
+        f"below {energy_floor:.0%} of its peak (after at least {min_time} s)"
     )
     return SettlingReport(criterion, met, (sim.steps - start_steps) * sim.dt, counts, energies)
