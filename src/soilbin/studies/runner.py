@@ -360,12 +360,17 @@ def _announce_start(run_id: str, started: float) -> None:
     worker.log_event(_STARTED_TOPIC, {"run_id": run_id, "started": started})
 
 
+def _legacy_partial_dir(final: Path) -> Path:
+    """Where soilbin before the :class:`RunFolder` kept an unfinished bed or run of a study."""
+    return final.parent / f".partial-{final.name}"
+
+
 def _task_folder(final: Path) -> RunFolder:
     """The run folder a bed or run of a study is written in: kept as ``.<id>.partial`` on an
     error or interruption, for a retry to resume in, and locked while in use. A folder an
     earlier soilbin kept as ``.partial-<id>`` is renamed to that first, so its checkpoint is
     resumed too."""
-    legacy = final.parent / f".partial-{final.name}"
+    legacy = _legacy_partial_dir(final)
     if legacy.is_dir() and not partial_dir(final).exists():
         os.rename(legacy, partial_dir(final))
     return RunFolder(final, overwrite=True, keep_partial_on_error=True)
@@ -547,7 +552,7 @@ def _priority(root: Path, item_id: str, order: int, count: int) -> int:
     """
     resumes = any(
         any(folder.rglob("checkpoint.h5"))
-        for folder in (partial_dir(root / item_id), root / f".partial-{item_id}")
+        for folder in (partial_dir(root / item_id), _legacy_partial_dir(root / item_id))
     )
     return count * int(resumes) + count - order
 
