@@ -460,12 +460,10 @@ def geometry_forces(todo, near, soil, history, shapes, motion, law, choices, dt)
     :class:`GeometryMotion`, :class:`PairLaw` and :class:`~soilbin.engine.records.LawChoices`;
     *dt* is the time step, s.
     """
-    active, x, v, w, radius, mass, material, force, torque, mroll = soil
+    active, x, radius = soil.active, soil.position, soil.radius
     wkey, wd0, wxi, wcount, contrib, overflow = history
     (plane_pt, plane_n, plane_geom, cyl_base, cyl_axis, cyl_radius, cyl_len, cyl_geom,
      tri, tri_normal, tri_geom, tri_start, tri_items) = shapes  # fmt: skip
-    geom_mat, geom_vel, geom_omega, geom_center = motion
-    k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star = law
     n = todo.shape[0]
     cap = wkey.shape[1]
     bcap = 2 * cap
@@ -500,24 +498,56 @@ def geometry_forces(todo, near, soil, history, shapes, motion, law, choices, dt)
                 overflow[idx] = max(m, keep)
                 skipped[c] += 1
                 continue
-            kept = 0
-            for s in range(m):
-                if bd[s] < 0.0:
-                    continue
-                g = bg[s]
-                a_ = material[i]
-                b_ = geom_mat[g]
-                pair = (k1r[a_, b_], inv_e2[a_, b_], ktf[a_, b_], damp[a_, b_], mu_s[a_, b_],
-                        mu_r[a_, b_], coh[a_, b_], g_star[a_, b_])  # fmt: skip
-                fx, fy, fz, tgx, tgy, tgz = _geometry_contact(
-                    s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, idx,
-                    wcount[idx], v, w, mass, force, torque, mroll, geom_vel, geom_omega,
-                    geom_center, pair, dt, choices,
-                )  # fmt: skip
-                _record_load(contrib, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
-                kept += 1
-            _store_history(wkey, wd0, wxi, wcount, idx, nkey, nd0, nxi, kept)
+            _particle_contacts(i, m, (bkey, bg, bq, bn, bd), (nkey, nd0, nxi),
+                               (wkey, wd0, wxi, wcount), idx, contrib, idx, soil, motion, law,
+                               dt, choices)  # fmt: skip
     return skipped.sum()
+
+
+# Not inlined on the CPU: Numba's IR inlining of it into the prange loop of geometry_forces
+# changed the results (positions centimetres off after 300 steps of a tool scene), while the
+# same inlining into a plain loop gave them bit for bit; the device kernel has no prange and
+# inlines it (soilbin.engine.cuda.laws.device).
+@njit(cache=True, inline="never", fastmath=FASTMATH)
+def _particle_contacts(i, m, candidates, fresh, history, row, loads, load_row, soil, motion, law,
+                       dt, model):  # fmt: skip
+    """The contacts of particle *i* among its *m* gathered candidates (those
+    :func:`_apply_face_priority` kept, ``bd`` ≥ 0): forces and torques added to the particle,
+    each contact's load on its geometry to ``loads[load_row, slot]``, the new history to history
+    row *row*. Returns the contacts kept. Shared by the CPU kernel and the device one.
+
+    *candidates* are the buffers ``(bkey, bg, bq, bn, bd)`` of
+    :func:`_gather_candidates`; *fresh* the new history's buffers ``(nkey, nd0, nxi)``;
+    *history* ``(wkey, wd0, wxi, wcount)``; *soil* a
+    :class:`~soilbin.engine.records.SoilArrays`; *motion* a :class:`GeometryMotion`; *law* the
+    pair tables ``(k1r, inv_e2, ktf, damp, mu_s, mu_r, coh, g_star)``, each indexed
+    [material, material]; *model* a :class:`~soilbin.engine.records.LawChoices`; *dt* the time
+    step, s.
+    """
+    bkey, bg, bq, bn, bd = candidates
+    nkey, nd0, nxi = fresh
+    wkey, wd0, wxi, wcount = history
+    _, _, v, w, radius, mass, material, force, torque, mroll = soil
+    geom_mat, geom_vel, geom_omega, geom_center = motion
+    ri = radius[i]
+    a_ = material[i]
+    kept = 0
+    for s in range(m):
+        if bd[s] < 0.0:
+            continue
+        g = bg[s]
+        b_ = geom_mat[g]
+        pair = (law[0][a_, b_], law[1][a_, b_], law[2][a_, b_], law[3][a_, b_], law[4][a_, b_],
+                law[5][a_, b_], law[6][a_, b_], law[7][a_, b_])  # fmt: skip
+        fx, fy, fz, tgx, tgy, tgz = _geometry_contact(
+            s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, row,
+            wcount[row], v, w, mass, force, torque, mroll, geom_vel, geom_omega, geom_center,
+            pair, dt, model,
+        )  # fmt: skip
+        _record_load(loads, load_row, kept, g, fx, fy, fz, tgx, tgy, tgz)
+        kept += 1
+    _store_history(wkey, wd0, wxi, wcount, row, nkey, nd0, nxi, kept)
+    return kept
 
 
 @njit(cache=True, inline="always")

@@ -4,7 +4,7 @@ They port the loops of :mod:`soilbin.engine.geometry_kernels` (near particles, c
 triangles, contact forces with face priority and same-plane merging, history matched by
 feature key) one particle per thread, with the CPU's own per-particle and per-contact
 arithmetic compiled for the device (``_near_walls``, ``_grid_cell``, ``_triangle_within``,
-``_gather_candidates``, ``_apply_face_priority``, ``_geometry_contact``) and so its laws.
+``_gather_candidates``, ``_apply_face_priority``, ``_particle_contacts``) and so its laws.
 Differences, all bookkeeping:
 
 - the history slots live per particle (N, capacity) rather than per near particle, so a
@@ -30,11 +30,9 @@ from numba import cuda, float64, int64
 from soilbin.engine.cuda.laws import (
     d_apply_face_priority,
     d_gather_candidates,
-    d_geometry_contact,
     d_grid_cell,
     d_near_walls,
-    d_record_load,
-    d_store_history,
+    d_particle_contacts,
     d_triangle_within,
 )
 from soilbin.engine.cuda.runtime import THREADS
@@ -160,6 +158,7 @@ def geometry_forces(
     nd0 = cuda.local.array(MAX_SLOTS, float64)
     nxi = cuda.local.array((MAX_SLOTS, 6), float64)
     model = (coh_version, dashpot, use_net, mindlin, rolling_spring, rolling_damping)
+    soil = (active, x, v, w, radius, mass, material, force, torque, mroll)
     worst = 0
     for idx in range(cuda.grid(1), near.shape[0], cuda.gridsize(1)):
         if redo and overflow[idx] == 0:
@@ -183,32 +182,10 @@ def geometry_forces(
             rec_count[idx] = 0
             worst = max(worst, need)
             continue
-        kept = 0
-        for s in range(m):
-            if bd[s] < 0.0:
-                continue
-            g = bg[s]
-            a_ = material[i]
-            b_ = geom_mat[g]
-            pair = (
-                tables[0, a_, b_],
-                tables[1, a_, b_],
-                tables[2, a_, b_],
-                tables[3, a_, b_],
-                tables[4, a_, b_],
-                tables[5, a_, b_],
-                tables[6, a_, b_],
-                tables[7, a_, b_],
-            )
-            fx, fy, fz, tgx, tgy, tgz = d_geometry_contact(
-                s, kept, i, ri, g, bkey, bq, bn, bd, nkey, nd0, nxi, wkey, wd0, wxi, i,
-                wcount[i], v, w, mass, force, torque, mroll, geom_vel, geom_omega, geom_center,
-                pair, dt, model,
-            )  # fmt: skip
-            d_record_load(rec, idx, kept, g, fx, fy, fz, tgx, tgy, tgz)
-            kept += 1
-        d_store_history(wkey, wd0, wxi, wcount, i, nkey, nd0, nxi, kept)
-        rec_count[idx] = kept
+        rec_count[idx] = d_particle_contacts(
+            i, m, (bkey, bg, bq, bn, bd), (nkey, nd0, nxi), (wkey, wd0, wxi, wcount), i,
+            rec, idx, soil, (geom_mat, geom_vel, geom_omega, geom_center), tables, dt, model,
+        )  # fmt: skip
     block_max(sh, worst, part)
 
 

@@ -19,11 +19,9 @@ from numba import cuda
 from soilbin.engine.geometry_kernels import (
     _apply_face_priority,
     _gather_candidates,
-    _geometry_contact,
     _grid_cell,
     _near_walls,
-    _record_load,
-    _store_history,
+    _particle_contacts,
     _triangle_within,
     closest_point_on_triangle,
 )
@@ -46,7 +44,7 @@ def _is_dispatcher(obj) -> bool:
 def device(fn):
     """The device function compiled from a CPU dispatcher's Python function (or from a plain
     function, where Numba's JIT is disabled), with the dispatchers it calls rebound to their
-    device versions."""
+    device versions; each is inlined into its callers."""
     py = getattr(fn, "py_func", fn)
     if py in _built:
         return _built[py]
@@ -77,9 +75,7 @@ d_apply_rolling_resistance = device(apply_rolling_resistance)
 d_closest_point_on_triangle = device(closest_point_on_triangle)
 d_gather_candidates = device(_gather_candidates)
 d_apply_face_priority = device(_apply_face_priority)
-d_geometry_contact = device(_geometry_contact)
+d_particle_contacts = device(_particle_contacts)
 d_near_walls = device(_near_walls)
 d_grid_cell = device(_grid_cell)
 d_triangle_within = device(_triangle_within)
-d_record_load = device(_record_load)
-d_store_history = device(_store_history)
