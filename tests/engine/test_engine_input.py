@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from soilbin.engine import ContactOptions, Particles
-from soilbin.engine.factory import fill_box, size_factors
+from soilbin.engine.factory import fill_box, fill_cylinder, size_factors
 from soilbin.engine.simulation import Simulation
 from soilbin.engine.walls import Cylinder, Motion, TriangleMesh, box_walls
 from soilbin.errors import InputError
@@ -82,6 +82,10 @@ def test_other_inputs():
         box_walls((0, 0, 0), (1, -1, 1), 1)
     with pytest.raises(InputError, match="count"):
         fill_box((0, 0, 0), (0.02, 0.02, 0.02), 0.008, 2000.0, count=100)
+    with pytest.raises(InputError, match="count"):
+        fill_cylinder((0, 0), 0.045, (0, 0.1), 0.008, 2000.0, count=100)
+    with pytest.raises(InputError, match="radius"):
+        fill_cylinder((0, 0), 0.0, (0, 0.1), 0.008, 2000.0)
 
 
 def test_pairs_without_an_interaction_are_refused_at_set_up():

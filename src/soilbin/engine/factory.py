@@ -2,13 +2,14 @@
 
 Two placements:
 
-- ``random`` (default, like EDEM's fill section): random sequential addition — random
-  positions accepted only where they overlap no sphere already placed, found through a cell
-  grid — up to a target solid fraction of the room the centres have (default 0.3; the method
-  jams near 0.38);
-- ``lattice``: a jittered simple-cubic lattice whose spacing exceeds the largest diameter.
-  Beware that a lattice falling as a block lands as a stack of columns (coordination ≈ 2)
-  that cohesion and rolling friction then hold up: use it for ordered test packings.
+- ``random`` (the experiments' choice, like EDEM's fill section): random sequential
+  addition — random positions accepted only where they overlap no sphere already placed,
+  found through a cell grid — up to a target solid fraction of the room the centres have
+  (default 0.3; the method jams near 0.38);
+- ``lattice`` (the functions' default): a jittered simple-cubic lattice whose spacing exceeds
+  the largest diameter. Beware that a lattice falling as a block lands as a stack of columns
+  (coordination ≈ 2) that cohesion and rolling friction then hold up: use it for ordered
+  test packings.
 
 Radii follow a size factor on the nominal diameter: uniform, or normal (σ = 0.025) truncated
 to the range (default 0.95–1.05, the paper's 7.6–8.4 mm for 8 mm particles).
@@ -203,30 +204,39 @@ def fill_box(
     return _lattice_spheres(sites, diameter, density, material, distribution, size_range, seed)
 
 
-def fill_cylinder(
-    center,
-    radius,
-    z_range,
-    diameter,
-    density,
-    material=0,
-    distribution="uniform",
-    size_range=(0.95, 1.05),
-    spacing_factor=1.1,
-    seed=0,
-) -> Particles:
-    """Fill a vertical cylinder (axis through *center* (x, y), m) of *radius* between *z_range*.
+def fill_cylinder(center, radius, z_range, diameter, density, **fill) -> Particles:
+    """Fill a vertical cylinder with spheres of nominal *diameter* (m), without overlaps:
+    :func:`fill_box` over the cylinder's bounding box, keeping the spheres wholly inside it.
+
+    Parameters
+    ----------
+    center : sequence of 2 floats
+        The axis's (x, y), m.
+    radius : float
+        Inner radius of the cylinder, m.
+    z_range : sequence of 2 floats
+        Bottom and top of the fill, m.
+    diameter, density : float
+        Nominal diameter (m) and particle density (kg/m³).
+    **fill
+        The other keywords of :func:`fill_box` (``material``, ``distribution``, ``size_range``,
+        ``spacing_factor``, ``seed``, ``method``, ``solid_fraction``), except ``count``.
 
     Examples
     --------
     >>> p = fill_cylinder((0, 0), 0.045, (0, 0.15), 0.008, 2000.0)
-    >>> bool(np.hypot(p.position[:, 0], p.position[:, 1]).max() + p.radius.max() <= 0.045)
+    >>> bool((np.hypot(p.position[:, 0], p.position[:, 1]) + p.radius <= 0.045).all())
+    True
+    >>> loose = fill_cylinder((0, 0), 0.045, (0, 0.15), 0.008, 2000.0, method="random")
+    >>> bool(len(loose) < len(p))  # a solid fraction of 0.3 of the room, not a lattice
     True
     """
+    if not radius > 0.0:
+        raise InputError("radius", radius, "> 0")
+    if "count" in fill:
+        raise InputError("count", fill["count"], "fill_box only (a cylinder is filled whole)")
     cx, cy = center
-    lo = (cx - radius, cy - radius, z_range[0])
-    hi = (cx + radius, cy + radius, z_range[1])
-    sites, d_max = _lattice_sites(lo, hi, diameter, size_range, spacing_factor, seed)
-    inside = np.hypot(sites[:, 0] - cx, sites[:, 1] - cy) <= radius - 0.5 * d_max
-    sites = sites[inside]
-    return _lattice_spheres(sites, diameter, density, material, distribution, size_range, seed)
+    box = fill_box((cx - radius, cy - radius, z_range[0]), (cx + radius, cy + radius, z_range[1]),
+                   diameter, density, **fill)  # fmt: skip
+    off_axis = np.hypot(box.position[:, 0] - cx, box.position[:, 1] - cy)
+    return box.take(off_axis + box.radius <= radius)

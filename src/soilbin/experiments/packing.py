@@ -92,10 +92,8 @@ def run_packing_test(
     test : PackingTestConfig
     soil : SoilConfig
         Contact parameters (the calibration factors among them).
-    threads : int, optional
-        Engine threads.
-    progress : bool, optional
-        Progress bars (default: on a terminal).
+    threads, progress : int or None, bool or None
+        Engine threads and progress display, as for :func:`.virtual_test.run_virtual_test`.
 
     Returns
     -------

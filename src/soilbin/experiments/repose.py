@@ -97,7 +97,7 @@ class ReposeResult:
 
 
 def _fill_pipe(test: ReposeTestConfig, soil: SoilConfig):
-    from soilbin.engine.factory import fill_box
+    from soilbin.engine.factory import fill_cylinder
 
     r_pipe = 0.5 * test.pipe_inner_diameter
     d_max = test.particle_diameter * test.size_max
@@ -109,14 +109,18 @@ def _fill_pipe(test: ReposeTestConfig, soil: SoilConfig):
         # soft cohesive columns settle to solid fractions up to ~0.75, and the clip to the
         # pipe loses ~15 % of the box fill: fill tall enough to trim to fill_height always
         fill_top = 1.15 * test.fill_height * 0.85 / test.fill_solid_fraction
-    half = r_pipe - 0.01 * d_max
-    box = fill_box(
-        (-half, -half, 0.0), (half, half, fill_top), test.particle_diameter,
-        soil.particle_density, 0, test.size_distribution, (test.size_min, test.size_max),
-        seed=test.seed, method="random", solid_fraction=test.fill_solid_fraction,
-    )  # fmt: skip
-    inside = np.hypot(box.position[:, 0], box.position[:, 1]) + box.radius <= half
-    return box.take(inside)
+    return fill_cylinder(
+        (0.0, 0.0),
+        r_pipe - 0.01 * d_max,
+        (0.0, fill_top),
+        test.particle_diameter,
+        soil.particle_density,
+        distribution=test.size_distribution,
+        size_range=(test.size_min, test.size_max),
+        seed=test.seed,
+        method="random",
+        solid_fraction=test.fill_solid_fraction,
+    )
 
 
 def run_lifting_cylinder(
@@ -131,10 +135,8 @@ def run_lifting_cylinder(
     ----------
     test : ReposeTestConfig
     soil : SoilConfig
-    threads : int, optional
-        Engine threads.
-    progress : bool, optional
-        Progress bars (default: on a terminal).
+    threads, progress : int or None, bool or None
+        Engine threads and progress display, as for :func:`.virtual_test.run_virtual_test`.
 
     Returns
     -------
