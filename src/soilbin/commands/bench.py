@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 import typer
 
-from soilbin.commands.options import AsJson, Threads
+from soilbin.commands.options import AsJson, Threads, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -47,8 +45,7 @@ def register(app: typer.Typer) -> None:
             backend=backend,
         )
         if as_json:
-            typer.echo(json.dumps(result.to_dict()))
-            return
+            return print_json(result.to_dict())
         typer.echo(
             f"{result.particles} particles, {result.steps} steps, {result.threads} threads "
             f"({result.backend}, {result.device}): "

@@ -3,13 +3,12 @@ and ``soilbin rsm optimize``: the lab-test fits and response-surface tools of ca
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pandas as pd
 import typer
 
-from soilbin.commands.options import AsJson
+from soilbin.commands.options import AsJson, print_json
 from soilbin.errors import InputError
 
 
@@ -80,8 +79,7 @@ def register(app: typer.Typer) -> None:
         if figure is not None:
             plot_failure_envelope(fit, sigma, tau, figure)
         if as_json:
-            typer.echo(json.dumps(fit.to_dict()))
-            return
+            return print_json(fit.to_dict())
         typer.echo(
             f"intercept (cohesion/adhesion) = {fit.intercept_Pa:.6g} ± {fit.intercept_se_Pa:.3g} Pa"
             f"  (as an adhesion energy density: {fit.intercept_Pa:.6g} J/m³)"
@@ -107,8 +105,7 @@ def register(app: typer.Typer) -> None:
 
         result = friction_from_incline(angles)
         if as_json:
-            typer.echo(json.dumps(result.to_dict()))
-            return
+            return print_json(result.to_dict())
         for angle, mu in zip(result.angles_deg, result.coefficients, strict=True):
             typer.echo(f"θ = {angle:g}°  μ = {mu:.4f}")
         spread = "n/a (one test)" if result.std != result.std else f"{result.std:.4f}"
@@ -158,8 +155,7 @@ def register(app: typer.Typer) -> None:
 
             plot_response_contours(surface, contours)
         if as_json:
-            typer.echo(json.dumps(surface.to_dict()))
-            return
+            return print_json(surface.to_dict())
         _print_surface(surface)
 
     @rsm_app.command("optimize")
@@ -176,8 +172,7 @@ def register(app: typer.Typer) -> None:
 
         best = optimize_to_target(_fit_surface(data, response, factors, reduce), target)
         if as_json:
-            typer.echo(json.dumps(best))
-            return
+            return print_json(best)
         for name, value in best["factors"].items():
             typer.echo(f"{name} = {value:.6g}  (coded {best['coded'][name]:+.4f})")
         status = "" if best["target_met"] else "  (target outside the model's range: nearest)"

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
-from soilbin.commands.options import AsJson
+from soilbin.commands.options import AsJson, print_json
 from soilbin.errors import InputError
 from soilbin.field.files import parse_number_list
 from soilbin.field.loadcells import analyze_draft_file
@@ -19,13 +18,6 @@ field_app = typer.Typer(
 )
 
 _MM = {"m": ("mm", 1e3), "m2": ("mm2", 1e6)}
-
-
-def _json(payload: dict) -> str:
-    """Strict JSON text of *payload* (:func:`soilbin.io.runfolder.plain_json`: NaN as null)."""
-    from soilbin.io.runfolder import plain_json
-
-    return json.dumps(plain_json(payload), indent=2)
 
 
 def _pm(summary: dict, scale: float = 1.0, digits: int = 1) -> str:
@@ -82,8 +74,7 @@ def draft(
             "passes": result.passes.to_dict(orient="records"),
             "summary": summary,
         }
-        typer.echo(_json(payload))
-        return
+        return print_json(payload)
     typer.echo(f"file: {file}")
     typer.echo(f"mounting angles (deg): {', '.join(f'{a:g}' for a in result.angles_deg)}")
     typer.echo(f"steady-state window: {result.window_rule}")
@@ -132,8 +123,7 @@ def profile(
             "summary": result.summary.to_dict(orient="records"),
             "operating_speed": speed,
         }
-        typer.echo(_json(payload))
-        return
+        return print_json(payload)
     typer.echo(f"file: {file}")
     shown = result.locations.copy()
     for metric, unit in PROFILE_UNITS.items():

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from soilbin.commands.options import print_json
 from soilbin.errors import InputError
 
 # the options the shank commands share
@@ -154,4 +154,4 @@ def register(app: typer.Typer) -> None:
 
 def _report(path: Path, summary: dict) -> None:
     typer.echo(f"wrote {path}")
-    typer.echo(json.dumps(summary))
+    print_json(summary)

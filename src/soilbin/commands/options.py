@@ -1,4 +1,5 @@
-"""The options several commands share, each declared once (its flag, type and help).
+"""The options several commands share, each declared once (its flag, type and help), and
+:func:`print_json`, the one way a ``--json`` result is printed.
 
 A command takes one as ``settings: Settings = ()`` and receives a tuple or list of strings;
 ``typer`` reads the flag and the help from the annotation.
@@ -6,7 +7,8 @@ A command takes one as ``settings: Settings = ()`` and receives a tuple or list 
 
 from __future__ import annotations
 
-from typing import Annotated
+import json
+from typing import Annotated, Any
 
 import typer
 
@@ -22,3 +24,18 @@ Settings = Annotated[
 Quiet = Annotated[bool, typer.Option("--quiet", help="No progress output.")]
 Threads = Annotated[int | None, typer.Option("--threads", help="Engine threads (default: all).")]
 Overwrite = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output.")]
+
+
+def print_json(payload: Any) -> None:
+    """Print *payload* as one line of strict JSON (:func:`soilbin.io.runfolder.plain_json`:
+    NumPy values made plain, NaN as null), as every ``--json`` output is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print_json({"draft_force": np.float64(812.5), "steady": float("nan")})
+    {"draft_force": 812.5, "steady": null}
+    """
+    from soilbin.io.runfolder import plain_json
+
+    typer.echo(json.dumps(plain_json(payload)))
