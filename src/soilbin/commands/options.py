@@ -1,5 +1,6 @@
 """The options several commands share, each declared once (its flag, type and help), and
-:func:`print_json`, the one way a ``--json`` result is printed.
+:func:`parse_axis_settings`, the one reading of ``AXIS=VALUE`` items, and :func:`print_json`,
+the one way a ``--json`` result is printed.
 
 A command takes one as ``settings: Settings = ()`` and receives a tuple or list of strings;
 ``typer`` reads the flag and the help from the annotation.
@@ -24,6 +25,33 @@ Settings = Annotated[
 Quiet = Annotated[bool, typer.Option("--quiet", help="No progress output.")]
 Threads = Annotated[int | None, typer.Option("--threads", help="Engine threads (default: all).")]
 Overwrite = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output.")]
+
+
+def parse_axis_settings(items: list[str], flag: str) -> dict[str, Any]:
+    """Study settings from ``AXIS=VALUE`` items of the option *flag*: each value read as JSON
+    where it is JSON (``35``, ``true``), else kept as text (``conventional``).
+
+    Examples
+    --------
+    >>> parse_axis_settings(["tool.kind=conventional", "tool.rake_angle_deg=35"], "--baseline")
+    {'tool.kind': 'conventional', 'tool.rake_angle_deg': 35}
+    >>> parse_axis_settings(["tool.kind"], "--baseline")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    soilbin.errors.InputError: --baseline = 'tool.kind' is not allowed: must be AXIS=VALUE, ...
+    """
+    from soilbin.errors import InputError
+
+    settings: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(flag, item, "AXIS=VALUE, e.g. tool.kind=conventional")
+        try:
+            settings[key.strip()] = json.loads(text)
+        except ValueError:
+            settings[key.strip()] = text
+    return settings
 
 
 def print_json(payload: Any) -> None:

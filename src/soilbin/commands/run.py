@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from soilbin.commands.options import Overwrite, Quiet, Settings
+from soilbin.commands.options import Overwrite, Quiet, Settings, parse_axis_settings
 
 
 def _print_metrics(metrics: dict) -> None:
@@ -146,9 +146,7 @@ def register(app: typer.Typer) -> None:
     @app.command("analyse")
     def analyse_command(
         run_dir: Path = typer.Argument(..., help="a finished run folder (soilbin run --out DIR)"),
-        settings: list[str] = typer.Option(
-            [], "--set", help="analysis.KEY=VALUE to change (repeatable)"
-        ),
+        settings: Settings = (),
     ) -> None:
         """Measure a finished run again (metrics.json, forces.csv's draft, figures) from its
         folder alone, e.g. with another threshold; no DEM is run."""
@@ -180,15 +178,9 @@ def register(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, "--out", help="default: DIR/report.html"),
     ) -> None:
         """One HTML report of a study: statistics, trends, and DEM versus field."""
-        from soilbin.errors import InputError
         from soilbin.report.study import write_study_report
 
-        chosen = {}
-        for item in setting:
-            if "=" not in item:
-                raise InputError("--setting", item, "AXIS=VALUE")
-            key, value = item.split("=", 1)
-            chosen[key] = value
+        chosen = parse_axis_settings(setting, "--setting")
         typer.echo(f"report: {write_study_report(study_dir, out, field, chosen or None)}")
 
     @app.command("demo")

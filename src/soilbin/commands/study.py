@@ -5,13 +5,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 from typer.core import TyperGroup
 
-from soilbin.commands.options import Quiet, Settings
+from soilbin.commands.options import Quiet, Settings, parse_axis_settings
 from soilbin.errors import InputError
 
 
@@ -117,7 +116,7 @@ def summary_command(
     """Print mean, SD and 95 % CI over replicates, and differences against the baseline."""
     from soilbin.studies.aggregate import describe_baseline, summarize_study
 
-    setting = dict(_parse_setting(item) for item in baseline) or None
+    setting = parse_axis_settings(baseline, "--baseline") or None
     table = summarize_study(study_dir, baseline=setting)
     if "baseline" in table.columns and len(table):
         typer.echo(f"baseline: {table['baseline'].iloc[0]}")
@@ -126,17 +125,6 @@ def summary_command(
     typer.echo(table.to_string(index=False))
     if csv is not None:
         table.to_csv(csv, index=False)
-
-
-def _parse_setting(item: str) -> tuple[str, object]:
-    key, sep, text = item.partition("=")
-    if not sep or not key.strip():
-        raise InputError("--baseline", item, "AXIS=VALUE, e.g. tool.kind=conventional")
-    try:
-        value = json.loads(text)
-    except ValueError:
-        value = text
-    return key.strip(), value
 
 
 def register(app: typer.Typer) -> None:
