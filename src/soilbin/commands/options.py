@@ -9,6 +9,7 @@ A command takes one as ``settings: Settings = ()`` and receives a tuple or list 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -24,6 +25,9 @@ Settings = Annotated[
 ]
 Quiet = Annotated[bool, typer.Option("--quiet", help="No progress output.")]
 Threads = Annotated[int | None, typer.Option("--threads", help="Engine threads (default: all).")]
+StudyFolder = Annotated[
+    Path, typer.Argument(help="A study folder (soilbin study run --out DIR).", show_default=False)
+]
 Overwrite = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output.")]
 
 

@@ -7,7 +7,13 @@ from pathlib import Path
 
 import typer
 
-from soilbin.commands.options import Overwrite, Quiet, Settings, parse_axis_settings
+from soilbin.commands.options import (
+    Overwrite,
+    Quiet,
+    Settings,
+    StudyFolder,
+    parse_axis_settings,
+)
 
 
 def _print_metrics(metrics: dict) -> None:
@@ -168,7 +174,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("report")
     def report_command(
-        study_dir: Path = typer.Argument(..., help="a study folder (soilbin study --out DIR)"),
+        study_dir: StudyFolder,
         field: list[Path] = typer.Option(
             [], "--field", help="field JSON (soilbin field ... --json)"
         ),

@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 from typer.core import TyperGroup
 
-from soilbin.commands.options import Quiet, Settings, parse_axis_settings
+from soilbin.commands.options import Quiet, Settings, StudyFolder, parse_axis_settings
 from soilbin.errors import InputError
 
 
@@ -87,9 +87,7 @@ def run_command(
 
 
 @study_app.command("status")
-def status_command(
-    study_dir: Path = typer.Argument(..., help="The study folder."),
-) -> None:
+def status_command(study_dir: StudyFolder) -> None:
     """Count the runs of a study folder by status and show each failure's last error line."""
     from soilbin.studies.store import STORE_NAME, ResultsStore
 
@@ -107,7 +105,7 @@ def status_command(
 
 @study_app.command("summary")
 def summary_command(
-    study_dir: Path = typer.Argument(..., help="The study folder."),
+    study_dir: StudyFolder,
     baseline: list[str] = typer.Option(
         [], "--baseline", help="Baseline setting AXIS=VALUE (repeat); default: the study file's."
     ),

@@ -254,12 +254,7 @@ def _largest_polygon(geometry) -> Polygon:
 
 
 def build_conventional_shank(
-    rake_angle_deg: float = 35.0,
-    *,
-    shank_length: float = 0.35,
-    shank_width: float = PAPER_SHANK_WIDTH,
-    shank_chord: float = 0.080,
-    share: Share = PAPER_SHARE,
+    rake_angle_deg: float = 35.0, *, shank_width: float = PAPER_SHANK_WIDTH, **side_view
 ) -> trimesh.Trimesh:
     """The conventional straight chisel shank with its share, as one watertight mesh.
 
@@ -267,14 +262,11 @@ def build_conventional_shank(
     ----------
     rake_angle_deg : float
         Rake angle α of the share [deg], in (0, 90); the paper's 35° by default.
-    shank_length : float
-        Height of the tool's top above the share tip [m].
     shank_width : float
         Lateral width L1 of the shank plate [m].
-    shank_chord : float
-        Fore–aft chord L2 of the shank plate [m].
-    share : Share
-        L3, L4 and the plate thickness of the share [m]; the paper's by default.
+    **side_view
+        ``shank_length``, ``shank_chord`` and ``share``, as in :func:`conventional_side_view`
+        (the share's width extrudes the share).
 
     Returns
     -------
@@ -288,9 +280,8 @@ def build_conventional_shank(
     (True, [0.0, 0.02, 0.35])
     """
     width = _require_positive("shank_width", shank_width)
-    plate, side = conventional_side_view(
-        rake_angle_deg, shank_length=shank_length, shank_chord=shank_chord, share=share
-    )
+    plate, side = conventional_side_view(rake_angle_deg, **side_view)
+    share = side_view.get("share", PAPER_SHARE)
     return extrude_side_profiles([(plate, width), (side, share.width)])
 
 
@@ -559,13 +550,8 @@ def build_bioinspired_shank(
     rake_angle_deg: float = 35.0,
     profile: str | Path | Mapping | None = None,
     *,
-    shank_length: float | None = None,
     shank_width: float | None = None,
-    top_chord: float = 0.080,
-    front_radius: float = 0.145,
-    back_radius: float = 0.230,
-    tip_angle_deg: float = 35.0,
-    share: Share = PAPER_SHARE,
+    **side_view,
 ) -> trimesh.Trimesh:
     """The claw-curved (bioinspired) shank with its share, as one watertight mesh.
 
@@ -575,16 +561,13 @@ def build_bioinspired_shank(
         Rake angle α of the share [deg], in (0, 90); the paper's 35° by default.
     profile : path, mapping or None
         A ``profile.json`` from ``soilbin profile`` (or its loaded dict); None uses the built-in
-        claw curve of radii R1 = ``front_radius`` and R2 = ``back_radius``.
-    shank_length : float or None
-        Height of the claw band [m] (its tip is at the middle of the share's nose); None: the
-        profile's ``length_m`` (0.35 m for the built-in curve).
+        claw curve.
     shank_width : float or None
         Lateral width L1 of the shank [m]; None: the profile's ``width_m`` (0.025 m).
-    top_chord, front_radius, back_radius, tip_angle_deg : float
-        Built-in claw curve only (ignored with a profile): L2, R1, R2 [m], tip angle [deg].
-    share : Share
-        L3, L4 and the plate thickness of the share [m]; the paper's by default.
+    **side_view
+        ``shank_length``, ``top_chord``, ``front_radius``, ``back_radius``, ``tip_angle_deg``
+        and ``share``, as in :func:`bioinspired_side_view` (the share's width extrudes the
+        share).
 
     Returns
     -------
@@ -602,16 +585,8 @@ def build_bioinspired_shank(
             PAPER_SHANK_WIDTH if profile is None else float(load_profile(profile)["width_m"])
         )
     width = _require_positive("shank_width", shank_width)
-    band, side = bioinspired_side_view(
-        rake_angle_deg,
-        profile,
-        shank_length=shank_length,
-        top_chord=top_chord,
-        front_radius=front_radius,
-        back_radius=back_radius,
-        tip_angle_deg=tip_angle_deg,
-        share=share,
-    )
+    band, side = bioinspired_side_view(rake_angle_deg, profile, **side_view)
+    share = side_view.get("share", PAPER_SHARE)
     return extrude_side_profiles([(band, width), (side, share.width)])
 
 
