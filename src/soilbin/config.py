@@ -344,6 +344,10 @@ class AnalysisConfig(_Model):
         None, description="pin-profiler CSV (as `soilbin field profile` reads): the furrow "
         "threshold is chosen by the least cumulative deviation from its failure boundary",
     )  # fmt: skip
+    failure_displacement_radii: float = Field(
+        1.0, gt=0, description="nominal radii a particle must move to count in the failure "
+        "zone (failure_zone_area; soilbin.analysis.failure_zone)",
+    )  # fmt: skip
     layer_depth: float = Field(0.075, gt=0, description="m per disturbance layer")
     layers: int = Field(3, ge=1, description="disturbance layers below the surface")
     disturbed_by: Literal["end", "peak"] = Field(

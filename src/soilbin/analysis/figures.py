@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from soilbin.analysis.draft import DraftResult
+from soilbin.analysis.failure_zone import FailureZone
 from soilbin.analysis.lattice import FurrowBoundary, HeatMap
 from soilbin.analysis.pile import PileMeasure
 from soilbin.analysis.surface import SurfaceMetrics
@@ -73,6 +74,35 @@ def plot_heat_map(heat_map: HeatMap, boundary: FurrowBoundary | None, path) -> P
         )
         ax.legend(loc="lower right", fontsize=8)
     ax.set(xlabel="lateral position y (mm)", ylabel="z (mm)")
+    return _save(fig, path)
+
+
+def plot_failure_zone(zone: FailureZone, path) -> Path:
+    """Share of each cell's soil the tool displaced, with the failure boundary drawn on it.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from soilbin.analysis.failure_zone import find_failure_zone
+    >>> from soilbin.analysis.frames import AnalysisZone
+    >>> x = np.random.default_rng(1).uniform([0, -0.05, -0.05], [0.1, 0.05, 0], (2000, 3))
+    >>> moved = x + (np.abs(x[:, 1:2]) < 0.02) * [0, 0, 0.01]
+    >>> found = find_failure_zone(x, moved, AnalysisZone(0, 0.1, -0.05, 0.05, -0.05, 0), 0.004)
+    >>> plot_failure_zone(found, os.path.join(tempfile.mkdtemp(), "f.png")).suffix
+    '.png'
+    """
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
+    extent = [zone.y_edges[0] * 1e3, zone.y_edges[-1] * 1e3, zone.z_edges[0] * 1e3,
+              zone.z_edges[-1] * 1e3]  # fmt: skip
+    image = ax.imshow(zone.share, origin="lower", extent=extent, aspect="equal", cmap="magma",
+                      vmin=0.0, vmax=1.0)  # fmt: skip
+    fig.colorbar(image, ax=ax, label=f"share moved > {zone.displacement * 1e3:.1f} mm")
+    top = zone.z_edges[-1]
+    ax.plot(zone.y_centres * 1e3, (top - zone.depth) * 1e3, "c-", lw=1.5,
+            label=f"failure boundary, area {zone.area * 1e6:.0f} mm²")  # fmt: skip
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set(xlabel="lateral position y (mm)", ylabel="pre-tillage z (mm)")
     return _save(fig, path)
 
 

@@ -20,6 +20,7 @@ from soilbin.analysis.disturbance import (
     match_positions,
 )
 from soilbin.analysis.draft import DraftResult, compute_draft_series, summarize_draft
+from soilbin.analysis.failure_zone import DISPLACEMENT_RADII, FailureZone, find_failure_zone
 from soilbin.analysis.frames import AnalysisZone, ParticleFrame, check_array
 from soilbin.analysis.lattice import (
     CELL_SIZE_FACTOR,
@@ -56,6 +57,10 @@ METRIC_UNITS = {
     "furrow_threshold_method": "- (otsu, given or profile)",
     "furrow_area_sensitivity": "m^2 (area at 0.85 and 1.15 x the threshold)",
     "furrow_area_sensitivity_percent": "% (area change at 0.85 and 1.15 x the threshold)",
+    "failure_zone_area": "m^2 (soil displaced by more than failure_displacement)",
+    "failure_zone_width": "m (lateral extent of the failure zone)",
+    "failure_zone_depth": "m (deepest point of the failure boundary)",
+    "failure_displacement": "m (displacement threshold of the failure zone)",
     "dislodged_particles": "count",
     "disturbed_particles": "count",
     "disturbed_by": "- (end: speed when the tool stops; peak: largest speed in the pass)",
@@ -100,11 +105,13 @@ class TillageAnalysis:
     background_speed_max: float = np.nan
     background_speed_median: float = np.nan
     density_box: AnalysisZone | None = None
+    failure_zone: FailureZone | None = None
 
     def metrics(self) -> dict:
         """The flat metrics dict (keys of :data:`METRIC_UNITS` plus ``units``)."""
         section = self.cross_section
         box = self.density_box
+        failure = self.failure_zone
         values = {
             "draft_force": self.draft.draft_force,
             "draft_force_sd": self.draft.draft_force_sd,
@@ -119,6 +126,10 @@ class TillageAnalysis:
             "furrow_threshold_method": section.method,
             "furrow_area_sensitivity": [float(a) for a in section.area_at],
             "furrow_area_sensitivity_percent": [float(c) for c in section.area_change_percent],
+            "failure_zone_area": np.nan if failure is None else failure.area,
+            "failure_zone_width": np.nan if failure is None else failure.width,
+            "failure_zone_depth": np.nan if failure is None else failure.max_depth,
+            "failure_displacement": np.nan if failure is None else failure.displacement,
             "furrow_width": self.surface.furrow_width,
             "lateral_soil_throw": self.surface.lateral_soil_throw,
             "ridge_height": self.surface.ridge_height,
@@ -154,6 +165,7 @@ def analyse_tillage(
     threshold: float | None = None,
     measured_profile: dict | None = None,
     gradient_scale: str = "skimage",
+    failure_displacement_radii: float = DISPLACEMENT_RADII,
     draft_zone: tuple[float, float] | None = None,
     draft_window: float = 0.1,
     draft_min_length: float = 0.0,
@@ -187,6 +199,9 @@ def analyse_tillage(
     threshold, measured_profile, gradient_scale : the furrow boundary threshold, or a measured
         failure profile ``{"y": m, "depth": m}`` to choose it; see
         :func:`~soilbin.analysis.lattice.measure_furrow_cross_section`.
+    failure_displacement_radii : float — displacement (in nominal radii) above which a
+        particle counts as displaced by the tool; see
+        :func:`~soilbin.analysis.failure_zone.find_failure_zone`.
     draft_zone : (x_start, x_end), optional, m — overrides the steady-state detector.
     draft_window, draft_min_length, draft_fallback, travel_direction : see
         :func:`~soilbin.analysis.draft.summarize_draft`.
@@ -242,6 +257,9 @@ def analyse_tillage(
         scale=gradient_scale,
         background=heat_maps.before,
     )
+    failure = find_failure_zone(_original_positions(before, after), after.positions,
+                                lattice_zone, radius,
+                                displacement_radii=failure_displacement_radii)  # fmt: skip
     bin_width = CELL_SIZE_FACTOR * radius
     profile_options = {
         "bin_width": bin_width,
@@ -317,6 +335,7 @@ def analyse_tillage(
         background_speed_max=float(background_speed.max()),
         background_speed_median=float(np.median(background_speed)),
         density_box=box,
+        failure_zone=failure,
     )
 
 

@@ -22,6 +22,7 @@ from soilbin.stats import relative_difference
 TABLE_METRICS = (
     ("draft_force", "Draft force", "N", 1.0),
     ("furrow_cross_section_area", "Furrow cross-section area", "mm²", 1e6),
+    ("failure_zone_area", "Failure zone area (displacement)", "mm²", 1e6),
     ("furrow_width", "Furrow width", "mm", 1e3),
     ("lateral_soil_throw", "Lateral soil throw", "mm", 1e3),
     ("ridge_height", "Ridge height", "mm", 1e3),

@@ -543,7 +543,8 @@ def measure_pass(
         before, after, {"tool_x": tool_x, "force": force}, zone, end=end, peak_speed=peak_speed,
         disturbed_by=a.disturbed_by, lattice_depth=scenario.bed.depth,
         threshold=a.gradient_threshold, measured_profile=profile, draft_zone=draft_zone,
-        draft_window=window, draft_min_length=a.draft_min_length,
+        failure_displacement_radii=a.failure_displacement_radii, draft_window=window,
+        draft_min_length=a.draft_min_length,
         draft_fallback=(zone.x_min, zone.x_max), draft_end=draft_detection_end(scenario),
         speed_threshold=a.speed_threshold,
         layer_edges=layer_edges(scenario), density_box=density_box(scenario),
@@ -611,6 +612,7 @@ def measure_run(folder: Path, scenario: Scenario, source: Path | None = None) ->
         result.cross_section.boundary,
         fig_dir / "furrow_heat_map.png",
     )
+    figures.plot_failure_zone(result.failure_zone, fig_dir / "failure_zone.png")
     figures.plot_surface_profile(
         result.surface_y,
         result.surface_z,

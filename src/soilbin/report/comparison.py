@@ -12,6 +12,7 @@ from soilbin.report.html import HtmlReport
 FIGURES = (
     ("draft_force.png", "Draft force against tool displacement"),
     ("furrow_heat_map.png", "Particle-count heat map and furrow boundary"),
+    ("failure_zone.png", "Failure zone: the soil each tool displaced"),
     ("surface_profile.png", "Surface profile"),
     ("layer_distribution.png", "Disturbed particles by depth layer"),
 )
