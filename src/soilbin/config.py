@@ -634,11 +634,19 @@ class PackingTestConfig(FillConfig):
     """Container and preparation protocol of the packing test (SI units).
 
     Defaults: a 0.2 × 0.2 m container of 8 mm particles trimmed to the bin's 0.25 m depth after
-    the paper's 0.9 m tall fill.
+    the paper's 0.9 m tall fill, with frictionless walls: it then packs as the paper's 2.0 × 0.8
+    m bin does (within 0.7 % for two soils, benchmarks/CALIBRATION.md section 5), while with
+    the soil-tool contact on its walls it packs up to 9 % looser.
     """
 
     container_length: float = Field(0.2, gt=0, description="m")
     container_width: float = Field(0.2, gt=0, description="m")
+    wall_contact: Literal["frictionless", "tool"] = Field(
+        "frictionless", description="'frictionless': walls (and a surcharge plate) without "
+        "friction, rolling resistance or adhesion, which carry none of the fill's weight, so "
+        "that the container packs as the middle of a soil bin; 'tool': the [soil] table's "
+        "soil-tool contact, so that the walls hold part of the fill up as a small container's do",
+    )  # fmt: skip
 
     @model_validator(mode="after")
     def _check(self):

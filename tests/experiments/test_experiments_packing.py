@@ -83,3 +83,15 @@ def test_cli_refuses_a_missing_scenario(tmp_path, capsys):
         main(["packing", str(tmp_path / "none.toml"), "--out", str(tmp_path / "run")])
     assert info.value.code == 2
     assert "scenario" in capsys.readouterr().err
+
+
+def test_walls_with_the_soil_tool_contact_hold_a_tall_fill_up_and_frictionless_ones_do_not():
+    # a fill three times the container's width: Janssen's depth D / (4 μ_w K) ≈ 0.15 m
+    results = {}
+    for walls in ("tool", "frictionless"):
+        test = PackingTestConfig(container_length=0.17, container_width=0.17, depth=0.08,
+                                 particle_diameter=0.014, fill_height=0.5, settle_max_time=1.0,
+                                 relax_time=0.05, wall_contact=walls)  # fmt: skip
+        results[walls] = run_packing_test(test, SoilConfig(), threads=1, progress=False)
+    assert results["tool"].particles_filled == results["frictionless"].particles_filled
+    assert results["frictionless"].bulk_density > 1.05 * results["tool"].bulk_density

@@ -11,7 +11,13 @@ the particle size: coarse particles at the same fill height give nearly the same
 lands ~5 % above 8 mm, a cohesion-to-weight effect: benchmarks/CALIBRATION.md), which is what
 makes small, fast packing tests meaningful for trends and response surfaces.
 
-Walls: the control volume (:func:`~soilbin.experiments.bed.control_volume`) is the middle half
+Walls carry no shear by default (``wall_contact = "frictionless"``): a wall with the soil-tool
+friction and adhesion holds part of a tall fill's weight up (Janssen), so a 0.2 m container
+packed up to 9 % looser than the paper's 2.0 × 0.8 m bin, whose middle is far from its walls;
+without wall shear the container packs as the bin (benchmarks/CALIBRATION.md, section 5).
+``wall_contact = "tool"`` keeps the walls' soil-tool contact.
+
+The control volume (:func:`~soilbin.experiments.bed.control_volume`) is the middle half
 of the container in x and y and stays three diameters clear of floor and surface. Wall-induced
 layering decays within 2–3 diameters, so with a container at least
 ``soilbin.config.MIN_WIDTH_IN_DIAMETERS`` diameters wide the control volume starts ≥ 3
@@ -28,6 +34,15 @@ import time
 from dataclasses import asdict, dataclass
 
 from soilbin.config import PackingTestConfig, SoilConfig
+
+FRICTIONLESS_WALLS = {
+    "tool_static_friction": 0.0,
+    "tool_rolling_friction": 0.0,
+    "adhesion_energy_density": 0.0,
+}
+"""The soil-tool contact of a container whose walls carry none of the fill's weight
+(``wall_contact = "frictionless"``): the container holds no tool, so only its walls (and a
+surcharge plate) use it."""
 
 
 @dataclass
@@ -110,6 +125,8 @@ def run_packing_test(
     from soilbin.experiments.bed import prepare_bed
 
     start = time.perf_counter()
+    if test.wall_contact == "frictionless":
+        soil = SoilConfig(**{**soil.model_dump(), **FRICTIONLESS_WALLS})
     report = prepare_bed(test.bed_config(), soil, threads=threads, progress=progress).report
     m = report["packing"]
     return PackingResult(
