@@ -9,7 +9,10 @@ lattice cells hold, instead of counts, the share of the cell's soil (by the part
 bed and the bed at rest after the pass. Soil the tool failed moved by centimetres; soil it did
 not fail, by a fraction of a millimetre. The failure boundary is where that share crosses
 one half — the counterpart of the field's failure boundary, measured with a pin profiler once
-the loosened soil has been removed down to the undisturbed soil (the paper's section 2.5).
+the loosened soil has been removed down to the undisturbed soil (the paper's section 2.5). The
+paper credits Aikins et al. (2021, Soil Tillage Res. 213, 105123; the paper's reference 8) with a
+particle displacement analysis that predicts the loosened furrow's boundary better; this is
+soilbin's reading of that idea on the paper's lattice, not their procedure.
 
 Steps: (1) displaced share per cell, on the lattice of :func:`.lattice.make_lattice`; (2)
 cells of share ≥ 1/2, the top row closed and holes filled; (3) only the connected part that
