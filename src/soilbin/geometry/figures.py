@@ -147,7 +147,7 @@ def plot_shank_side_profiles(
     Returns
     -------
     pathlib.Path
-        The written file.
+        The PNG, ``path``.
 
     Examples
     --------

@@ -95,7 +95,7 @@ def save_tool_mesh(mesh: trimesh.Trimesh, path: str | Path) -> Path:
     Returns
     -------
     pathlib.Path
-        The written file.
+        The mesh file, ``path``, in the format its suffix names.
 
     Examples
     --------

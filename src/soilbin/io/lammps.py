@@ -43,7 +43,7 @@ def write_lammps_data(
     Returns
     -------
     pathlib.Path
-        The file written.
+        The data file, ``path``, ready for LAMMPS's ``read_data``.
 
     Raises
     ------

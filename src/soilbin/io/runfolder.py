@@ -436,7 +436,7 @@ def write_time_series_csv(path: str | os.PathLike, columns: Mapping[str, np.ndar
     Returns
     -------
     pathlib.Path
-        The file written.
+        The CSV file, ``path``, one column per name.
 
     Raises
     ------
