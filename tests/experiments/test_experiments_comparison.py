@@ -55,7 +55,9 @@ def test_comparison_report_is_one_self_contained_file(comparison):
     out, scenario, result = comparison
     path = write_comparison_report(result, scenario, out / "report.html", "test comparison")
     html = path.read_text()
-    assert html.count("data:image/png;base64") == 8  # four figures of each tool
+    assert html.count("data:image/png;base64") == 10  # five figures of each tool
+    for tool in TOOLS:
+        assert f"<figcaption>{tool}: Failure zone" in html
     assert "relative differences against the conventional shank" in html
     assert "http://" not in html and "https://" not in html
 
