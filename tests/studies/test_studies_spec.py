@@ -127,11 +127,14 @@ def test_example_studies_expand_at_demo_and_paper_size(
 
 
 def test_the_calibrated_paper_study_runs_on_the_soil_file_calibrate_wrote():
+    from soilbin.config import read_toml
+
     study = load_study(EXAMPLES / "compare_shanks_paper_calibrated.toml")
     (bed,) = study.beds.values()
     soil = bed.parameters["soil"]
     assert soil["cohesion_version"] == "V2-elastic"  # what paper.toml calibrates with
-    assert soil["static_friction"] == pytest.approx(0.24215, abs=1e-5)
+    written = read_toml(EXAMPLES.parent / "calibration" / "paper_soil.toml")["bed"]["soil"]
+    assert soil["static_friction"] == written["static_friction"] != 0.6  # not Table 3's
     assert len(study.runs) == 2
 
 
